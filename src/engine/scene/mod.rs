@@ -1,0 +1,1 @@
+//! Scenes: what a simulation contains, validated before anything is allocated.

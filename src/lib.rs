@@ -1,0 +1,14 @@
+//! toonwater: SPH water, marching-cubes surfaces and cartoon frames, as a library and a service.
+//!
+//! # Layout
+//! - [`engine`]: the compute core. Synchronous, deterministic, no network types.
+//!   - [`engine::scene`]: scene JSON, its validation, and the built-in presets.
+//!   - [`engine::sim`]: the fixed-step SPH simulation (particles, neighbour grid, kernels,
+//!     solvers, boundaries, health checks).
+//!   - [`engine::mesh`]: the triangle mesh type that the surface stage produces and the
+//!     exporter and renderer consume.
+//! - `server` (arrives with the service issue): sessions, REST and WebSocket over axum.
+//!
+//! The binary (`src/main.rs`) is the CLI: `serve` (the default) plus offline subcommands.
+
+pub mod engine;
