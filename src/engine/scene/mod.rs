@@ -1,1 +1,67 @@
 //! Scenes: what a simulation contains, validated before anything is allocated.
+//!
+//! - `schema`: the JSON a user writes (serde, unknown fields refused).
+//! - `validate`: range and consistency checks, resolved fluid parameters, particle counts.
+//! - `lattice`: where blocks and spheres put their particles.
+//! - `presets`: the built-in scenes, each also a JSON file under `presets/`.
+
+mod error;
+mod lattice;
+mod presets;
+mod schema;
+mod validate;
+
+pub use error::SceneError;
+pub use lattice::{fill, natural_emitter_rate};
+pub use presets::{PRESETS, Preset, preset, preset_names};
+pub use schema::{Block, Domain, Emitter, Fluid, FluidSphere, Obstacle, Scene, Solver, SolverMethod};
+pub use validate::{
+    FluidParams, Limits, MAX_EMITTERS, MAX_FRAME_DT, MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS,
+    NEIGHBOUR_RANGE, ValidScene, validate,
+};
+
+impl Scene {
+    /// Parses scene JSON; a schema error names the JSON path of the offending value.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        serde_path_to_error::deserialize(de).map_err(|e| SceneError::Parse {
+            path: e.path().to_string(),
+            message: e.into_inner().to_string(),
+        })
+    }
+
+    /// Loads a scene from a preset name or, failing that, a JSON file path.
+    pub fn load(name_or_path: &str) -> Result<Scene, LoadError> {
+        if let Some(scene) = preset(name_or_path) {
+            return Ok(scene);
+        }
+        let path = std::path::Path::new(name_or_path);
+        if !path.exists() && !name_or_path.ends_with(".json") {
+            return Err(LoadError::Scene(SceneError::UnknownPreset {
+                name: name_or_path.to_string(),
+                known: preset_names().join(", "),
+            }));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| LoadError::Io {
+            path: name_or_path.to_string(),
+            source: e,
+        })?;
+        Ok(Scene::from_json(&text)?)
+    }
+}
+
+/// Why a scene could not be loaded from a name or a file.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The file could not be read.
+    #[error("cannot read scene file {path}: {source}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file or name did not give a valid scene.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+}

@@ -1,5 +1,26 @@
 //! The SPH simulation: particles, neighbour grid, kernels, solvers and boundaries.
+//!
+//! - `particles`: structure-of-arrays particle storage.
+//! - `grid`: the uniform grid and counting sort; `neighbours`: per-particle lists and the
+//!   naive O(n²) reference search.
+//! - `kernels`: poly6, spiky gradient, viscosity Laplacian.
+//! - `density`: the density pass; `muller2003`: the paper's pressure and viscosity forces.
+//! - `boundary`: walls and obstacles as swept collisions; `emitter`: nozzles.
+//! - `simulation`: the frame/substep loop; `report`: health and per-frame reports.
 
+pub mod boundary;
+pub mod density;
+pub mod emitter;
+pub mod error;
+pub mod grid;
+pub mod kernels;
+pub mod muller2003;
+pub mod neighbours;
 pub mod particles;
+pub mod report;
+pub mod simulation;
 
+pub use error::SimError;
 pub use particles::Particles;
+pub use report::{FrameReport, Health};
+pub use simulation::Simulation;

@@ -1,0 +1,45 @@
+//! The command line: `serve` (the default) plus offline subcommands for scripted work.
+
+mod presets;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// toonwater: SPH water, marching-cubes surfaces and cartoon frames.
+#[derive(Debug, Parser)]
+#[command(version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the HTTP/WebSocket service (the default when no subcommand is given).
+    Serve,
+    /// Simulate a scene offline and print per-frame health and a timing table.
+    Simulate(simulate::Args),
+    /// List the built-in scenes, or print one as JSON to copy and edit.
+    Presets(presets::Args),
+}
+
+/// Runs the CLI; returns the process exit code.
+pub fn run() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command.unwrap_or(Command::Serve) {
+        Command::Serve => Err(
+            "the service is not built yet (it arrives with the service issue); \
+             use `toonwater simulate` for offline work"
+                .to_string(),
+        ),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Presets(args) => presets::run(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! `toonwater simulate SCENE --frames N`: run a scene offline, print health per frame and
+//! a final timing table.
+
+use serde::Serialize;
+use std::time::Instant;
+use toonwater::engine::scene::{Limits, Scene};
+use toonwater::engine::sim::Simulation;
+
+/// Arguments of `simulate`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A preset name (see `toonwater presets`) or a scene JSON file.
+    scene: String,
+    /// Frames to simulate.
+    #[arg(long, default_value_t = 100)]
+    frames: u64,
+    /// Print a line every this many frames (the table is always printed).
+    #[arg(long, default_value_t = 1)]
+    every: u64,
+    /// Write the final particle state as JSON to this file.
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+    /// Most particles the scene may create.
+    #[arg(long, default_value_t = Limits::default().max_particles)]
+    max_particles: usize,
+}
+
+/// The final state written by `--out`.
+#[derive(Serialize)]
+struct State<'a> {
+    frame: u64,
+    time: f64,
+    particles: usize,
+    id: &'a [u32],
+    position: &'a [glam::Vec3],
+    velocity: &'a [glam::Vec3],
+    density: &'a [f32],
+}
+
+pub fn run(args: Args) -> Result<(), String> {
+    let scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
+    let limits = Limits { max_particles: args.max_particles, ..Limits::default() };
+    let t0 = Instant::now();
+    let mut sim = Simulation::from_scene(&scene, &limits).map_err(|e| e.to_string())?;
+    let setup = t0.elapsed();
+    let fluid = *sim.fluid();
+    println!(
+        "scene {}: {} particles, spacing {:.4} m, h {:.4} m, mass {:.3e} kg, k {}, mu {}, expected neighbours {:.1}",
+        scene.name.as_deref().unwrap_or(&args.scene),
+        sim.particles().len(),
+        fluid.spacing,
+        fluid.kernel_radius,
+        fluid.mass,
+        fluid.stiffness,
+        fluid.viscosity,
+        fluid.expected_neighbours()
+    );
+    println!(
+        "{:>6} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9}",
+        "frame", "time_s", "substeps", "vmax_m/s", "drho_mean", "drho_max", "neigh", "particles"
+    );
+    let (mut substeps, mut particle_steps, mut capped) = (0u64, 0u64, 0u64);
+    let t1 = Instant::now();
+    for _ in 0..args.frames {
+        let r = sim.step_frame().map_err(|e| e.to_string())?;
+        substeps += r.substeps as u64;
+        capped += r.capped as u64;
+        particle_steps += r.substeps as u64 * r.health.particles as u64;
+        if r.frame % args.every == 0 || r.frame == args.frames {
+            let h = &r.health;
+            println!(
+                "{:>6} {:>8.3} {:>8}{} {:>9.3} {:>8.3}% {:>8.2}% {:>7.1} {:>9}",
+                r.frame,
+                r.time,
+                r.substeps,
+                if r.capped { "!" } else { " " },
+                h.max_speed,
+                100.0 * h.mean_density_deviation,
+                100.0 * h.max_density_deviation,
+                h.mean_neighbours,
+                h.particles
+            );
+        }
+        if r.health.escaped > 0 {
+            return Err(format!("{} particles escaped the domain at frame {}", r.health.escaped, r.frame));
+        }
+    }
+    let wall = t1.elapsed().as_secs_f64();
+    let n = sim.particles().len();
+    println!();
+    println!("{:<28} {}", "frames", args.frames);
+    println!("{:<28} {}", "particles", n);
+    println!("{:<28} {}", "total substeps", substeps);
+    println!("{:<28} {}", "frames capped by max_substeps", capped);
+    println!("{:<28} {:.3}", "setup s", setup.as_secs_f64());
+    println!("{:<28} {:.3}", "wall s", wall);
+    println!("{:<28} {:.3}", "simulated s per wall s", sim.time() / wall.max(1e-9));
+    println!("{:<28} {:.3e}", "particle-steps per s", particle_steps as f64 / wall.max(1e-9));
+    println!("{:<28} {:.1}", "mean neighbours", sim.health().mean_neighbours);
+    println!("{:<28} {:.1}", "state bytes per particle", sim.heap_bytes() as f64 / n.max(1) as f64);
+    if let Some(path) = args.out {
+        let p = sim.particles();
+        let state = State {
+            frame: sim.frame(),
+            time: sim.time(),
+            particles: p.len(),
+            id: &p.id,
+            position: &p.position,
+            velocity: &p.velocity,
+            density: &p.density,
+        };
+        let json = serde_json::to_vec(&state).map_err(|e| e.to_string())?;
+        std::fs::write(&path, json).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

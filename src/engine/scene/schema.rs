@@ -1,0 +1,234 @@
+//! The scene JSON schema: what a user writes. Defaults are the paper's (Kelager 2006) set.
+//!
+//! Every struct refuses unknown fields so a typo is an error, not a silently ignored knob.
+//! Vectors are `[x, y, z]` in SI units with z up.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scene: domain, fluid, solver and the shapes that hold fluid at the start.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Optional human-readable name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Gravity, m/s². Default `[0, 0, -9.8]`.
+    #[serde(default = "default_gravity")]
+    pub gravity: [f32; 3],
+    /// The box of solid walls that contains everything.
+    pub domain: Domain,
+    /// Material and discretisation of the fluid.
+    #[serde(default)]
+    pub fluid: Fluid,
+    /// Solver choice and time stepping.
+    #[serde(default)]
+    pub solver: Solver,
+    /// Boxes filled with fluid on a lattice at the particle spacing.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub blocks: Vec<Block>,
+    /// Balls of fluid (drops).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spheres: Vec<FluidSphere>,
+    /// Nozzles that add particles over time.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub emitters: Vec<Emitter>,
+    /// Solid shapes inside the domain that fluid flows around.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<Obstacle>,
+    /// Seed for every random draw (lattice jitter).
+    #[serde(default)]
+    pub seed: u64,
+    /// Lattice jitter as a fraction of the particle spacing, in [0, 0.5). Default 0.
+    #[serde(default)]
+    pub jitter: f32,
+}
+
+/// The simulation box, metres. Its faces are solid walls.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Lower corner, metres.
+    pub min: [f32; 3],
+    /// Upper corner, metres.
+    pub max: [f32; 3],
+    /// When true the top face (z = max.z) is open: fluid may leave upward and falls back.
+    #[serde(default)]
+    pub open_top: bool,
+}
+
+/// Fluid material and resolution. Give `particle_mass` or `particle_spacing` (not both), and
+/// `kernel_radius` or `kernel_ratio` (not both); absent ones take the paper's values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    /// Rest density ρ0, kg/m³. Default 998.29.
+    #[serde(default = "default_rest_density")]
+    pub rest_density: f32,
+    /// Mass of one particle, kg. Default 0.02 when `particle_spacing` is absent too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particle_mass: Option<f32>,
+    /// Lattice spacing of the initial fluid, metres; sets mass = ρ0 · spacing³.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particle_spacing: Option<f32>,
+    /// SPH support radius h, metres. Default 0.0457 when `kernel_ratio` is absent too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel_radius: Option<f32>,
+    /// Support radius as a multiple of the particle spacing (h / spacing), dimensionless.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel_ratio: Option<f32>,
+    /// Dynamic viscosity μ, Pa·s (the paper's artificial 3.5 by default).
+    #[serde(default = "default_viscosity")]
+    pub viscosity: f32,
+    /// Gas stiffness k in p = k (ρ − ρ0), m²/s² (speed of sound √k). Default 3.
+    #[serde(default = "default_stiffness")]
+    pub stiffness: f32,
+    /// Surface tension coefficient σ, N/m; absent means no surface tension term at all.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface_tension: Option<f32>,
+}
+
+/// The pressure solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SolverMethod {
+    /// Müller, Charypar & Gross 2003: state equation p = k (ρ − ρ0), symplectic Euler.
+    #[serde(rename = "muller2003")]
+    Muller2003,
+}
+
+/// Time stepping: fixed frames outside, CFL-limited substeps inside.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Solver {
+    /// Which pressure solver runs. Default `muller2003`.
+    #[serde(default = "default_method")]
+    pub method: SolverMethod,
+    /// Length of one frame, seconds. Default 0.01.
+    #[serde(default = "default_frame_dt")]
+    pub frame_dt: f32,
+    /// CFL factor λ in dt ≤ λ h / (v_max + c), dimensionless in (0, 1]. Default 0.4.
+    #[serde(default = "default_cfl")]
+    pub cfl: f32,
+    /// Most substeps one frame may take; past it the frame reports `capped`. Default 64.
+    #[serde(default = "default_max_substeps")]
+    pub max_substeps: u32,
+}
+
+/// A box of fluid, metres, filled on the global lattice.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Block {
+    /// Lower corner, metres.
+    pub min: [f32; 3],
+    /// Upper corner, metres.
+    pub max: [f32; 3],
+    /// Initial velocity, m/s. Default zero.
+    #[serde(default)]
+    pub velocity: [f32; 3],
+}
+
+/// A ball of fluid (a drop).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSphere {
+    /// Centre, metres.
+    pub center: [f32; 3],
+    /// Radius, metres.
+    pub radius: f32,
+    /// Initial velocity, m/s. Default zero.
+    #[serde(default)]
+    pub velocity: [f32; 3],
+}
+
+/// A round nozzle that emits particles along `direction` from `start` to `stop`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Emitter {
+    /// Centre of the nozzle disc, metres.
+    pub position: [f32; 3],
+    /// Direction of the jet (normalised internally).
+    pub direction: [f32; 3],
+    /// Jet speed, m/s.
+    pub speed: f32,
+    /// Nozzle radius, metres.
+    pub radius: f32,
+    /// Particles per second. Default: the rate that fills the nozzle at the particle
+    /// spacing, π r² / s² · speed / s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate: Option<f32>,
+    /// Time emission starts, seconds. Default 0.
+    #[serde(default)]
+    pub start: f32,
+    /// Time emission stops, seconds (required: it bounds the particle count).
+    pub stop: f32,
+}
+
+/// A solid obstacle inside the domain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Obstacle {
+    /// An axis-aligned box, metres.
+    Box {
+        /// Lower corner, metres.
+        min: [f32; 3],
+        /// Upper corner, metres.
+        max: [f32; 3],
+    },
+    /// A ball, metres.
+    Sphere {
+        /// Centre, metres.
+        center: [f32; 3],
+        /// Radius, metres.
+        radius: f32,
+    },
+}
+
+fn default_gravity() -> [f32; 3] {
+    [0.0, 0.0, -9.8]
+}
+fn default_rest_density() -> f32 {
+    998.29
+}
+fn default_viscosity() -> f32 {
+    3.5
+}
+fn default_stiffness() -> f32 {
+    3.0
+}
+fn default_method() -> SolverMethod {
+    SolverMethod::Muller2003
+}
+fn default_frame_dt() -> f32 {
+    0.01
+}
+fn default_cfl() -> f32 {
+    0.4
+}
+fn default_max_substeps() -> u32 {
+    64
+}
+
+impl Default for Fluid {
+    fn default() -> Self {
+        Self {
+            rest_density: default_rest_density(),
+            particle_mass: None,
+            particle_spacing: None,
+            kernel_radius: None,
+            kernel_ratio: None,
+            viscosity: default_viscosity(),
+            stiffness: default_stiffness(),
+            surface_tension: None,
+        }
+    }
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Self {
+            method: default_method(),
+            frame_dt: default_frame_dt(),
+            cfl: default_cfl(),
+            max_substeps: default_max_substeps(),
+        }
+    }
+}

@@ -1,0 +1,378 @@
+//! Scene validation: every number checked, the discretisation resolved, the particle count
+//! bounded before anything is allocated.
+
+use super::error::SceneError;
+use super::lattice;
+use super::schema::{Emitter, Obstacle, Scene};
+
+/// Configured maxima a scene is checked against.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Most particles a scene may ever hold (initial plus everything its emitters add).
+    pub max_particles: usize,
+    /// Most neighbour-grid cells (domain volume / h³); each costs 4 bytes.
+    pub max_grid_cells: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_particles: 2_000_000,
+            max_grid_cells: 16_000_000,
+        }
+    }
+}
+
+/// Fewest and most neighbours (within h, self included) a lattice particle may expect.
+pub const NEIGHBOUR_RANGE: (f32, f32) = (10.0, 200.0);
+/// Most blocks plus spheres: overlap removal tests each lattice point against earlier shapes.
+pub const MAX_SHAPES: usize = 256;
+/// Most emitters and most obstacles, each.
+pub const MAX_EMITTERS: usize = 64;
+/// Most obstacles; each is tested against every particle every substep.
+pub const MAX_OBSTACLES: usize = 64;
+/// Longest frame, seconds.
+pub const MAX_FRAME_DT: f32 = 1.0;
+/// Most substeps per frame a scene may allow.
+pub const MAX_SUBSTEPS: u32 = 100_000;
+
+/// Resolved fluid parameters, all SI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FluidParams {
+    /// Rest density ρ0, kg/m³.
+    pub rest_density: f32,
+    /// Particle mass, kg.
+    pub mass: f32,
+    /// Lattice spacing (ρ0 · s³ = mass), metres.
+    pub spacing: f32,
+    /// Support radius h, metres.
+    pub kernel_radius: f32,
+    /// Dynamic viscosity μ, Pa·s.
+    pub viscosity: f32,
+    /// Stiffness k, m²/s².
+    pub stiffness: f32,
+    /// Surface tension σ, N/m, when the scene asks for it.
+    pub surface_tension: Option<f32>,
+}
+
+impl FluidParams {
+    /// Neighbours within h (self included) a particle on the initial lattice expects:
+    /// (4/3) π (h/s)³.
+    pub fn expected_neighbours(&self) -> f32 {
+        let ratio = self.kernel_radius / self.spacing;
+        4.0 / 3.0 * std::f32::consts::PI * ratio * ratio * ratio
+    }
+}
+
+/// A scene that passed validation, with its resolved parameters and particle counts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidScene {
+    /// The scene as given.
+    pub scene: Scene,
+    /// Resolved fluid parameters.
+    pub fluid: FluidParams,
+    /// Particles created at t = 0.
+    pub initial_particles: usize,
+    /// Most particles the scene can ever hold (initial plus emitters' totals).
+    pub max_particles: usize,
+}
+
+fn finite(field: &str, v: f32) -> Result<f32, SceneError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(SceneError::invalid(field, format!("must be a finite number, got {v}")))
+    }
+}
+
+fn positive(field: &str, v: f32) -> Result<f32, SceneError> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(SceneError::invalid(field, format!("must be positive, got {v}")))
+    }
+}
+
+fn non_negative(field: &str, v: f32) -> Result<f32, SceneError> {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(SceneError::invalid(field, format!("must not be negative, got {v}")))
+    }
+}
+
+fn vec3(field: &str, v: [f32; 3]) -> Result<[f32; 3], SceneError> {
+    for (axis, c) in ["x", "y", "z"].iter().zip(v) {
+        if !c.is_finite() {
+            return Err(SceneError::invalid(
+                field,
+                format!("{axis} must be a finite number, got {c}"),
+            ));
+        }
+    }
+    Ok(v)
+}
+
+/// Checks that [min, max] is a proper box inside the domain (when `domain` is given).
+fn check_box(
+    field: &str,
+    min: [f32; 3],
+    max: [f32; 3],
+    domain: Option<([f32; 3], [f32; 3])>,
+) -> Result<(), SceneError> {
+    vec3(&format!("{field}.min"), min)?;
+    vec3(&format!("{field}.max"), max)?;
+    for a in 0..3 {
+        if max[a] <= min[a] {
+            return Err(SceneError::invalid(
+                format!("{field}.max"),
+                format!("must exceed min on every axis (axis {a}: {} <= {})", max[a], min[a]),
+            ));
+        }
+    }
+    if let Some((dmin, dmax)) = domain {
+        for a in 0..3 {
+            if min[a] < dmin[a] || max[a] > dmax[a] {
+                return Err(SceneError::invalid(
+                    field,
+                    format!("lies outside the domain on axis {a}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_ball_inside(
+    field: &str,
+    center: [f32; 3],
+    radius: f32,
+    dmin: [f32; 3],
+    dmax: [f32; 3],
+) -> Result<(), SceneError> {
+    for a in 0..3 {
+        if center[a] - radius < dmin[a] || center[a] + radius > dmax[a] {
+            return Err(SceneError::invalid(
+                field,
+                format!("lies outside the domain on axis {a}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
+    let f = &scene.fluid;
+    let rest_density = positive("fluid.rest_density", f.rest_density)?;
+    let (mass, spacing) = match (f.particle_mass, f.particle_spacing) {
+        (Some(_), Some(_)) => {
+            return Err(SceneError::invalid(
+                "fluid.particle_spacing",
+                "give particle_mass or particle_spacing, not both",
+            ));
+        }
+        (None, Some(s)) => {
+            let s = positive("fluid.particle_spacing", s)?;
+            (rest_density * s * s * s, s)
+        }
+        (m, None) => {
+            let m = positive("fluid.particle_mass", m.unwrap_or(0.02))?;
+            (m, (m / rest_density).cbrt())
+        }
+    };
+    if !(mass.is_normal() && spacing.is_normal()) {
+        return Err(SceneError::invalid(
+            "fluid.particle_mass",
+            "too small to represent in single precision",
+        ));
+    }
+    let (kernel_radius, kernel_field) = match (f.kernel_radius, f.kernel_ratio) {
+        (Some(_), Some(_)) => {
+            return Err(SceneError::invalid(
+                "fluid.kernel_ratio",
+                "give kernel_radius or kernel_ratio, not both",
+            ));
+        }
+        (None, Some(r)) => (positive("fluid.kernel_ratio", r)? * spacing, "fluid.kernel_ratio"),
+        (h, None) => (
+            positive("fluid.kernel_radius", h.unwrap_or(0.0457))?,
+            "fluid.kernel_radius",
+        ),
+    };
+    let params = FluidParams {
+        rest_density,
+        mass,
+        spacing,
+        kernel_radius,
+        viscosity: non_negative("fluid.viscosity", f.viscosity)?,
+        stiffness: positive("fluid.stiffness", f.stiffness)?,
+        surface_tension: match f.surface_tension {
+            Some(s) => Some(non_negative("fluid.surface_tension", s)?),
+            None => None,
+        },
+    };
+    let n = params.expected_neighbours();
+    let (lo, hi) = NEIGHBOUR_RANGE;
+    if !(lo..=hi).contains(&n) {
+        return Err(SceneError::invalid(
+            kernel_field,
+            format!(
+                "h = {kernel_radius} m with spacing {spacing:.5} m gives about {n:.1} neighbours; \
+                 allowed {lo}..{hi} (h/spacing between {:.2} and {:.2})",
+                (3.0 * lo / (4.0 * std::f32::consts::PI)).cbrt(),
+                (3.0 * hi / (4.0 * std::f32::consts::PI)).cbrt()
+            ),
+        ));
+    }
+    Ok(params)
+}
+
+fn check_solver(scene: &Scene) -> Result<(), SceneError> {
+    let s = &scene.solver;
+    let dt = positive("solver.frame_dt", s.frame_dt)?;
+    if dt > MAX_FRAME_DT {
+        return Err(SceneError::invalid(
+            "solver.frame_dt",
+            format!("must be at most {MAX_FRAME_DT} s, got {dt}"),
+        ));
+    }
+    let cfl = positive("solver.cfl", s.cfl)?;
+    if cfl > 1.0 {
+        return Err(SceneError::invalid("solver.cfl", format!("must be in (0, 1], got {cfl}")));
+    }
+    if s.max_substeps == 0 || s.max_substeps > MAX_SUBSTEPS {
+        return Err(SceneError::invalid(
+            "solver.max_substeps",
+            format!("must be in 1..={MAX_SUBSTEPS}, got {}", s.max_substeps),
+        ));
+    }
+    Ok(())
+}
+
+fn check_emitter(
+    i: usize,
+    e: &Emitter,
+    fluid: &FluidParams,
+    dmin: [f32; 3],
+    dmax: [f32; 3],
+) -> Result<u64, SceneError> {
+    let f = format!("emitters[{i}]");
+    vec3(&format!("{f}.position"), e.position)?;
+    vec3(&format!("{f}.direction"), e.direction)?;
+    if e.direction.iter().map(|c| c * c).sum::<f32>() < 1e-12 {
+        return Err(SceneError::invalid(format!("{f}.direction"), "must not be zero"));
+    }
+    positive(&format!("{f}.speed"), e.speed)?;
+    let radius = positive(&format!("{f}.radius"), e.radius)?;
+    if radius < 0.5 * fluid.spacing {
+        return Err(SceneError::invalid(
+            format!("{f}.radius"),
+            format!("must be at least half the particle spacing ({:.5} m)", 0.5 * fluid.spacing),
+        ));
+    }
+    check_ball_inside(&f, e.position, radius, dmin, dmax)?;
+    let rate = match e.rate {
+        Some(r) => positive(&format!("{f}.rate"), r)?,
+        None => lattice::natural_emitter_rate(e, fluid.spacing),
+    };
+    let start = non_negative(&format!("{f}.start"), e.start)?;
+    let stop = finite(&format!("{f}.stop"), e.stop)?;
+    if stop <= start {
+        return Err(SceneError::invalid(
+            format!("{f}.stop"),
+            format!("must be after start ({start} s), got {stop}"),
+        ));
+    }
+    Ok((rate as f64 * (stop - start) as f64).ceil() as u64)
+}
+
+fn check_obstacle(
+    i: usize,
+    o: &Obstacle,
+    dmin: [f32; 3],
+    dmax: [f32; 3],
+) -> Result<(), SceneError> {
+    let f = format!("obstacles[{i}]");
+    match o {
+        Obstacle::Box { min, max } => check_box(&f, *min, *max, None),
+        Obstacle::Sphere { center, radius } => {
+            vec3(&format!("{f}.center"), *center)?;
+            positive(&format!("{f}.radius"), *radius)?;
+            // An obstacle may poke out of the domain (a pillar through the floor); only its
+            // centre must be inside.
+            check_ball_inside(&format!("{f}.center"), *center, 0.0, dmin, dmax)
+        }
+    }
+}
+
+/// Validates a scene against `limits`, resolving its fluid parameters and counting its
+/// particles without allocating them.
+pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError> {
+    vec3("gravity", scene.gravity)?;
+    let (dmin, dmax) = (scene.domain.min, scene.domain.max);
+    check_box("domain", dmin, dmax, None)?;
+    let fluid = resolve_fluid(scene)?;
+    check_solver(scene)?;
+    let jitter = finite("jitter", scene.jitter)?;
+    if !(0.0..0.5).contains(&jitter) {
+        return Err(SceneError::invalid("jitter", format!("must be in [0, 0.5), got {jitter}")));
+    }
+
+    let h = fluid.kernel_radius as f64;
+    let cells: f64 = (0..3).map(|a| ((dmax[a] - dmin[a]) as f64 / h).ceil().max(1.0)).product();
+    if cells > limits.max_grid_cells as f64 {
+        return Err(SceneError::invalid(
+            "domain",
+            format!(
+                "needs {cells:.0} neighbour-grid cells of size h, more than the limit of {}",
+                limits.max_grid_cells
+            ),
+        ));
+    }
+
+    if scene.blocks.len() + scene.spheres.len() > MAX_SHAPES {
+        return Err(SceneError::invalid("blocks", format!("at most {MAX_SHAPES} blocks and spheres")));
+    }
+    if scene.emitters.len() > MAX_EMITTERS {
+        return Err(SceneError::invalid("emitters", format!("at most {MAX_EMITTERS} emitters")));
+    }
+    if scene.obstacles.len() > MAX_OBSTACLES {
+        return Err(SceneError::invalid("obstacles", format!("at most {MAX_OBSTACLES} obstacles")));
+    }
+    for (i, b) in scene.blocks.iter().enumerate() {
+        check_box(&format!("blocks[{i}]"), b.min, b.max, Some((dmin, dmax)))?;
+        vec3(&format!("blocks[{i}].velocity"), b.velocity)?;
+    }
+    for (i, s) in scene.spheres.iter().enumerate() {
+        let f = format!("spheres[{i}]");
+        vec3(&format!("{f}.center"), s.center)?;
+        positive(&format!("{f}.radius"), s.radius)?;
+        vec3(&format!("{f}.velocity"), s.velocity)?;
+        check_ball_inside(&f, s.center, s.radius, dmin, dmax)?;
+    }
+    for (i, o) in scene.obstacles.iter().enumerate() {
+        check_obstacle(i, o, dmin, dmax)?;
+    }
+
+    let limit = limits.max_particles;
+    let mut total: u64 = 0;
+    for (i, e) in scene.emitters.iter().enumerate() {
+        total += check_emitter(i, e, &fluid, dmin, dmax)?;
+        if total > limit as u64 {
+            return Err(SceneError::TooManyParticles {
+                field: format!("emitters[{i}]"),
+                count: total,
+                limit,
+            });
+        }
+    }
+    let initial = lattice::count_initial(scene, &fluid, limit as u64 - total)?;
+    Ok(ValidScene {
+        scene: scene.clone(),
+        fluid,
+        initial_particles: initial as usize,
+        max_particles: (initial + total) as usize,
+    })
+}

@@ -1,0 +1,142 @@
+//! The paper's solver: Müller, Charypar & Gross 2003 with the state equation p = k (ρ − ρ0).
+//!
+//! Forces per particle i, with m the particle mass and r = |x_i − x_j|:
+//! - pressure: f = −Σ m (p_i + p_j) / (2 ρ_j) ∇W_spiky (symmetric, so momentum is conserved);
+//! - viscosity: f = μ Σ m (v_j − v_i) / ρ_j ∇²W_visc;
+//! - surface tension, only when the scene asks: Müller's colour-field force
+//!   f = −σ ∇²c n/|n| where |n| exceeds a threshold;
+//! - gravity, added to a = f / ρ_i.
+//!
+//! The pass writes the kicked velocity v + a dt into a separate buffer (neighbours still
+//! read the old velocities) and reports the largest acceleration for the next step's limit.
+
+use super::kernels::Kernels;
+use super::neighbours::{CHUNK, NeighbourLists};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Constants of the force pass.
+#[derive(Clone, Copy, Debug)]
+pub struct ForceParams {
+    /// Kernels for the support radius.
+    pub kernels: Kernels,
+    /// Particle mass, kg.
+    pub mass: f32,
+    /// Rest density ρ0, kg/m³.
+    pub rest_density: f32,
+    /// Stiffness k, m²/s².
+    pub stiffness: f32,
+    /// Dynamic viscosity μ, Pa·s.
+    pub viscosity: f32,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// Surface tension σ, N/m.
+    pub surface_tension: Option<f32>,
+}
+
+/// What the force pass saw.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ForceStats {
+    /// Largest |a|², m²/s⁴.
+    pub max_accel2: f32,
+    /// A particle whose acceleration or new velocity was not finite, if any.
+    pub non_finite: Option<usize>,
+}
+
+impl ForceStats {
+    fn merge(a: Self, b: Self) -> Self {
+        Self {
+            max_accel2: a.max_accel2.max(b.max_accel2),
+            non_finite: match (a.non_finite, b.non_finite) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            },
+        }
+    }
+}
+
+/// Computes every particle's acceleration and writes `v + a dt` into `v_out` (m/s).
+pub fn force_pass(
+    params: &ForceParams,
+    positions: &[Vec3],
+    velocities: &[Vec3],
+    density: &[f32],
+    lists: &NeighbourLists,
+    dt: f32,
+    v_out: &mut [Vec3],
+) -> ForceStats {
+    // Monomorphised so a scene without surface tension runs no code for it.
+    match params.surface_tension {
+        Some(sigma) => run::<true>(params, sigma, positions, velocities, density, lists, dt, v_out),
+        None => run::<false>(params, 0.0, positions, velocities, density, lists, dt, v_out),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run<const TENSION: bool>(
+    params: &ForceParams,
+    sigma: f32,
+    positions: &[Vec3],
+    velocities: &[Vec3],
+    density: &[f32],
+    lists: &NeighbourLists,
+    dt: f32,
+    v_out: &mut [Vec3],
+) -> ForceStats {
+    let k = &params.kernels;
+    let (h, m, rho0, stiff) = (k.h, params.mass, params.rest_density, params.stiffness);
+    let pressure_scale = m * k.spiky_grad_coef * 0.5;
+    let visc_scale = m * params.viscosity * k.visc_lap_coef;
+    // Kelager's threshold |n| > 7.065 m⁻¹ at h = 0.0457 m, scaled with 1/h.
+    let tension_threshold = 7.065 * 0.0457 / h;
+    v_out
+        .par_chunks_mut(CHUNK)
+        .zip(lists.chunks.par_iter())
+        .enumerate()
+        .map(|(c, (out, list))| {
+            let mut stats = ForceStats::default();
+            for (kk, vo) in out.iter_mut().enumerate() {
+                let i = c * CHUNK + kk;
+                let (xi, vi, rho_i) = (positions[i], velocities[i], density[i]);
+                let p_i = stiff * (rho_i - rho0);
+                let (mut fp, mut fv) = (Vec3::ZERO, Vec3::ZERO);
+                let (mut normal, mut lap) = (Vec3::ZERO, 0.0f32);
+                for &j in list.of(kk) {
+                    let j = j as usize;
+                    let d = xi - positions[j];
+                    let r2 = d.length_squared();
+                    let r = r2.sqrt();
+                    let inv_rho_j = 1.0 / density[j];
+                    let q = h - r;
+                    // Coincident particles have no pressure direction; viscosity still acts.
+                    if r > 0.0 {
+                        let p_j = stiff * (density[j] - rho0);
+                        fp += d * ((p_i + p_j) * inv_rho_j * q * q / r);
+                    }
+                    fv += (velocities[j] - vi) * (q * inv_rho_j);
+                    if TENSION {
+                        normal += k.poly6_grad(d, r2) * (m * inv_rho_j);
+                        lap += k.poly6_laplacian(r2) * (m * inv_rho_j);
+                    }
+                }
+                let mut force = fp * pressure_scale + fv * visc_scale;
+                if TENSION {
+                    lap += k.poly6_laplacian(0.0) * (m / rho_i);
+                    let len = normal.length();
+                    if len > tension_threshold {
+                        force -= normal * (sigma * lap / len);
+                    }
+                }
+                let a = force / rho_i + params.gravity;
+                let v_new = vi + a * dt;
+                let a2 = a.length_squared();
+                if !(a2.is_finite() && v_new.is_finite()) && stats.non_finite.is_none() {
+                    stats.non_finite = Some(i);
+                }
+                stats.max_accel2 = stats.max_accel2.max(a2);
+                *vo = v_new;
+            }
+            stats
+        })
+        .reduce(ForceStats::default, ForceStats::merge)
+}

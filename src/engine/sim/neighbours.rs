@@ -1,0 +1,121 @@
+//! Per-particle neighbour lists, built once per substep by the density pass and reused by
+//! the force pass, plus the naive O(n²) search they are tested against.
+//!
+//! Lists live in fixed chunks of [`CHUNK`] particles so each rayon task owns one buffer and
+//! the result does not depend on the thread count. Buffers keep their capacity between
+//! steps, trimmed when they are far larger than needed, so memory stays near
+//! 4 bytes × neighbours per particle.
+
+use super::grid::Grid;
+use glam::Vec3;
+
+/// Particles per work chunk. Fixed: chunking must not depend on the thread count.
+pub const CHUNK: usize = 512;
+
+/// Neighbour indices of one chunk of particles (self excluded).
+#[derive(Clone, Debug, Default)]
+pub struct ChunkNeighbours {
+    /// `offsets[k]..offsets[k + 1]` indexes `indices` for the chunk's k-th particle.
+    pub offsets: Vec<u32>,
+    /// Neighbour particle indices (global, sorted order).
+    pub indices: Vec<u32>,
+}
+
+impl ChunkNeighbours {
+    /// Neighbours of the chunk's k-th particle.
+    #[inline]
+    pub fn of(&self, k: usize) -> &[u32] {
+        &self.indices[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+
+    /// Starts a rebuild for `len` particles, keeping capacity but trimming gross excess.
+    pub(crate) fn begin(&mut self, len: usize) {
+        let needed = self.indices.len();
+        if self.indices.capacity() > needed + needed / 2 + 1024 {
+            self.indices.shrink_to(needed + needed / 8);
+        }
+        self.indices.clear();
+        self.offsets.clear();
+        self.offsets.reserve_exact(len + 1);
+        self.offsets.push(0);
+    }
+
+    /// Closes the current particle's list.
+    #[inline]
+    pub(crate) fn end_particle(&mut self) {
+        self.offsets.push(self.indices.len() as u32);
+    }
+}
+
+/// Neighbour lists of all particles, chunk by chunk.
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourLists {
+    /// One entry per chunk of [`CHUNK`] particles.
+    pub chunks: Vec<ChunkNeighbours>,
+}
+
+impl NeighbourLists {
+    /// Makes room for `n` particles' chunks.
+    pub fn resize_for(&mut self, n: usize) {
+        self.chunks.resize_with(n.div_ceil(CHUNK), Default::default);
+    }
+
+    /// Neighbours of particle `i`.
+    pub fn of(&self, i: usize) -> &[u32] {
+        self.chunks[i / CHUNK].of(i % CHUNK)
+    }
+
+    /// Total neighbour entries.
+    pub fn total(&self) -> usize {
+        self.chunks.iter().map(|c| c.indices.len()).sum()
+    }
+
+    /// Bytes held by all lists.
+    pub fn heap_bytes(&self) -> usize {
+        self.chunks
+            .iter()
+            .map(|c| (c.indices.capacity() + c.offsets.capacity()) * 4)
+            .sum::<usize>()
+            + self.chunks.capacity() * std::mem::size_of::<ChunkNeighbours>()
+    }
+}
+
+/// Scans the 27 cells around particle `i` and calls `visit(j, d, r²)` for every other
+/// particle j with r² = |x_i − x_j|² < h², d = x_i − x_j, in a fixed order.
+#[inline]
+pub fn for_each_candidate(
+    grid: &Grid,
+    positions: &[Vec3],
+    i: usize,
+    h2: f32,
+    mut visit: impl FnMut(usize, Vec3, f32),
+) {
+    let xi = positions[i];
+    grid.for_each_neighbour_row(grid.coords(xi), |range| {
+        for j in range.clone() {
+            let d = xi - positions[j];
+            let r2 = d.length_squared();
+            if r2 < h2 && j != i {
+                visit(j, d, r2);
+            }
+        }
+    });
+}
+
+/// The obviously right reference: every pair tested, O(n²). Neighbour lists (self
+/// excluded, ascending) for support radius `h` in metres.
+pub fn naive_neighbours(positions: &[Vec3], h: f32) -> Vec<Vec<u32>> {
+    let h2 = h * h;
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, &xi)| {
+            positions
+                .iter()
+                .enumerate()
+                .filter(|&(j, &xj)| j != i && (xi - xj).length_squared() < h2)
+                .map(|(j, _)| j as u32)
+                .collect()
+        })
+        .collect()
+}

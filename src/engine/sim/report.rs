@@ -1,0 +1,42 @@
+//! What a frame reports: substeps used and the simulation's health.
+
+use serde::Serialize;
+
+/// Health of the particle state after a frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Health {
+    /// Particles alive.
+    pub particles: usize,
+    /// Largest particle speed, m/s.
+    pub max_speed: f32,
+    /// Mean compression max(0, ρ/ρ0 − 1) over all particles, dimensionless. Surface
+    /// particles lack neighbours and read below ρ0; they count as 0, not as negative.
+    pub mean_density_deviation: f32,
+    /// Largest compression ρ/ρ0 − 1, dimensionless.
+    pub max_density_deviation: f32,
+    /// Mean neighbours per particle within h (self excluded).
+    pub mean_neighbours: f32,
+    /// Particles outside the walls or inside an obstacle; always 0 unless there is a bug.
+    pub escaped: usize,
+    /// Kinetic energy Σ ½ m v², joules.
+    pub kinetic_energy: f64,
+}
+
+/// The outcome of one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct FrameReport {
+    /// Frame number after this frame (the first frame stepped is 1).
+    pub frame: u64,
+    /// Simulated time at the end of the frame, seconds.
+    pub time: f64,
+    /// Substeps the frame took.
+    pub substeps: u32,
+    /// True when `max_substeps` bound the frame: it ran with steps above the CFL limit.
+    pub capped: bool,
+    /// Smallest substep of the frame, seconds.
+    pub min_dt: f32,
+    /// Particles the emitters added during the frame.
+    pub emitted: u32,
+    /// Health at the end of the frame.
+    pub health: Health,
+}

@@ -1,0 +1,324 @@
+//! The simulation: fixed frames outside, CFL-safe substeps inside.
+//!
+//! One substep: emit due particles → counting-sort by cell and reorder → density pass
+//! (builds neighbour lists) → force pass (kicked velocities) → drift with collisions.
+//! Every pass is a gather per particle over fixed chunks, so the state after N frames is
+//! bit-identical at any thread count.
+
+use super::boundary::Boundary;
+use super::density::density_pass;
+use super::emitter::EmitterState;
+use super::error::SimError;
+use super::grid::Grid;
+use super::kernels::Kernels;
+use super::muller2003::{ForceParams, force_pass};
+use super::neighbours::{CHUNK, NeighbourLists};
+use super::particles::Particles;
+use super::report::{FrameReport, Health};
+use crate::engine::scene::{FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// A running SPH simulation of one validated scene.
+#[derive(Debug)]
+pub struct Simulation {
+    valid: ValidScene,
+    particles: Particles,
+    grid: Grid,
+    lists: NeighbourLists,
+    /// Cell key per particle during the sort; reused as the id buffer when reordering.
+    keys: Vec<u32>,
+    perm: Vec<u32>,
+    /// Reorder buffer, then the kicked velocities of the force pass.
+    scratch: Vec<Vec3>,
+    boundary: Boundary,
+    emitters: Vec<EmitterState>,
+    force: ForceParams,
+    frame: u64,
+    last_max_speed: f32,
+    last_max_accel: f32,
+    blowup_speed: f32,
+    health: Health,
+    failed: Option<SimError>,
+}
+
+impl Simulation {
+    /// Validates `scene` against `limits` and builds its initial state.
+    pub fn from_scene(scene: &Scene, limits: &Limits) -> Result<Self, SceneError> {
+        Ok(Self::new(validate(scene, limits)?))
+    }
+
+    /// Builds the initial state of a validated scene.
+    pub fn new(valid: ValidScene) -> Self {
+        let scene = &valid.scene;
+        let fluid = valid.fluid;
+        let particles = fill(&valid);
+        let (min, max) = (Vec3::from_array(scene.domain.min), Vec3::from_array(scene.domain.max));
+        let emitters: Vec<_> = scene.emitters.iter().map(|e| EmitterState::new(e, fluid.spacing)).collect();
+        let gravity = Vec3::from_array(scene.gravity);
+        let SolverMethod::Muller2003 = scene.solver.method;
+        let force = ForceParams {
+            kernels: Kernels::new(fluid.kernel_radius),
+            mass: fluid.mass,
+            rest_density: fluid.rest_density,
+            stiffness: fluid.stiffness,
+            viscosity: fluid.viscosity,
+            gravity,
+            surface_tension: fluid.surface_tension,
+        };
+        let initial_speed = particles.velocity.iter().map(|v| v.length()).fold(0.0, f32::max);
+        let jet_speed = scene.emitters.iter().map(|e| e.speed).fold(0.0, f32::max);
+        // No flow in this scene can be faster than ten times the sum of what it starts with,
+        // what gravity gives across the domain's diagonal, and the speed of sound.
+        let fall_speed = (2.0 * gravity.length() * (max - min).length()).sqrt();
+        let blowup_speed = 10.0 * (initial_speed + jet_speed + fall_speed + fluid.stiffness.sqrt());
+        let mut sim = Self {
+            grid: Grid::new(min, max, fluid.kernel_radius),
+            lists: NeighbourLists::default(),
+            keys: Vec::new(),
+            perm: Vec::new(),
+            scratch: Vec::new(),
+            boundary: Boundary { min, max, open_top: scene.domain.open_top, obstacles: scene.obstacles.clone() },
+            emitters,
+            force,
+            frame: 0,
+            last_max_speed: initial_speed,
+            last_max_accel: gravity.length(),
+            blowup_speed,
+            health: Health::default(),
+            failed: None,
+            particles,
+            valid,
+        };
+        sim.health = sim.measure_health();
+        sim
+    }
+
+    /// The scene being simulated.
+    pub fn scene(&self) -> &Scene {
+        &self.valid.scene
+    }
+
+    /// Resolved fluid parameters.
+    pub fn fluid(&self) -> &FluidParams {
+        &self.valid.fluid
+    }
+
+    /// The particles, in the current (cell-sorted) order.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Frames stepped so far.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// Simulated time, seconds (frames × frame_dt).
+    pub fn time(&self) -> f64 {
+        self.frame as f64 * self.valid.scene.solver.frame_dt as f64
+    }
+
+    /// Health after the last frame (or at creation).
+    pub fn health(&self) -> &Health {
+        &self.health
+    }
+
+    /// The error that stopped the simulation, if it is stopped.
+    pub fn failure(&self) -> Option<&SimError> {
+        self.failed.as_ref()
+    }
+
+    /// Neighbour lists of the last density pass (sorted particle order).
+    pub fn neighbours(&self) -> &NeighbourLists {
+        &self.lists
+    }
+
+    /// Bytes of heap the simulation state holds (particles, sort buffers, neighbour lists
+    /// and grid).
+    pub fn heap_bytes(&self) -> usize {
+        let p = &self.particles;
+        let per = |cap: usize, size: usize| cap * size;
+        per(p.position.capacity(), 12)
+            + per(p.velocity.capacity(), 12)
+            + per(p.density.capacity(), 4)
+            + per(p.id.capacity(), 4)
+            + per(self.keys.capacity(), 4)
+            + per(self.perm.capacity(), 4)
+            + per(self.scratch.capacity(), 12)
+            + self.lists.heap_bytes()
+            + self.grid.heap_bytes()
+    }
+
+    /// Largest stable substep for the current state, seconds: the CFL limit
+    /// λ h / (v_max + c) with c = √k, the viscous limit 0.125 h² ρ0 / μ, and the force
+    /// limit 0.25 √(h / a_max).
+    pub fn dt_limit(&self) -> f32 {
+        let f = &self.valid.fluid;
+        let h = f.kernel_radius;
+        let cfl = self.valid.scene.solver.cfl;
+        let mut dt = cfl * h / (self.last_max_speed + f.stiffness.sqrt());
+        if f.viscosity > 0.0 {
+            dt = dt.min(0.125 * h * h * f.rest_density / f.viscosity);
+        }
+        if self.last_max_accel > 0.0 {
+            dt = dt.min(0.25 * (h / self.last_max_accel).sqrt());
+        }
+        dt
+    }
+
+    /// Advances exactly one frame (`solver.frame_dt` seconds) in as many substeps as the
+    /// stability limits need, up to `solver.max_substeps`.
+    pub fn step_frame(&mut self) -> Result<FrameReport, SimError> {
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        let solver = &self.valid.scene.solver;
+        let (frame_dt, max_substeps) = (solver.frame_dt as f64, solver.max_substeps);
+        let t_end = (self.frame + 1) as f64 * frame_dt;
+        let mut t = self.frame as f64 * frame_dt;
+        let mut report = FrameReport { frame: self.frame + 1, time: t_end, min_dt: f32::INFINITY, ..Default::default() };
+        let before = self.particles.len();
+        loop {
+            let remaining = t_end - t;
+            let left = max_substeps - report.substeps;
+            let mut n = (remaining / self.dt_limit() as f64).ceil().max(1.0);
+            if n > left as f64 {
+                n = left as f64;
+                report.capped = true;
+            }
+            let last = n <= 1.0;
+            let dt = if last { remaining } else { remaining / n };
+            if let Err(e) = self.substep(t, dt) {
+                self.failed = Some(e.clone());
+                return Err(e);
+            }
+            report.substeps += 1;
+            report.min_dt = report.min_dt.min(dt as f32);
+            t += dt;
+            if last {
+                break;
+            }
+        }
+        self.frame += 1;
+        report.emitted = (self.particles.len() - before) as u32;
+        self.health = self.measure_health();
+        report.health = self.health;
+        Ok(report)
+    }
+
+    fn unstable(&self, t: f64, reason: String) -> SimError {
+        SimError::Unstable { frame: self.frame + 1, time: t, reason }
+    }
+
+    fn substep(&mut self, t: f64, dt: f64) -> Result<(), SimError> {
+        self.emit(t, t + dt);
+        self.sort_by_cell();
+        let n = self.particles.len();
+        let p = &mut self.particles;
+        p.density.resize(n, 0.0);
+        let f = &self.force;
+        density_pass(&self.grid, &p.position, &f.kernels, f.mass, &mut self.lists, &mut p.density);
+        self.scratch.resize(n, Vec3::ZERO);
+        let stats = force_pass(f, &p.position, &p.velocity, &p.density, &self.lists, dt as f32, &mut self.scratch);
+        if let Some(i) = stats.non_finite {
+            return Err(self.unstable(t, format!("particle {} got a non-finite acceleration", self.particles.id[i])));
+        }
+        self.last_max_accel = stats.max_accel2.sqrt();
+        let max_speed = self.drift(dt as f32);
+        if !(max_speed <= self.blowup_speed) {
+            return Err(self.unstable(t, format!("speed {max_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s", self.blowup_speed)));
+        }
+        self.last_max_speed = max_speed;
+        Ok(())
+    }
+
+    fn emit(&mut self, t: f64, t_end: f64) {
+        let p = &mut self.particles;
+        let rho0 = self.valid.fluid.rest_density;
+        for e in &mut self.emitters {
+            e.emit(t, t_end, |x, v| {
+                let id = p.id.len() as u32;
+                p.position.push(x);
+                p.velocity.push(v);
+                p.density.push(rho0);
+                p.id.push(id);
+            });
+        }
+    }
+
+    /// Counting sort by cell, then gathers every per-particle array into sorted order.
+    fn sort_by_cell(&mut self) {
+        let p = &mut self.particles;
+        self.grid.sort(&p.position, &mut self.keys, &mut self.perm);
+        let perm = &self.perm;
+        self.scratch.resize(p.len(), Vec3::ZERO);
+        for arr in [&mut p.position, &mut p.velocity] {
+            self.scratch.par_iter_mut().zip(perm.par_iter()).for_each(|(s, &k)| *s = arr[k as usize]);
+            std::mem::swap(arr, &mut self.scratch);
+        }
+        let keys = &mut self.keys;
+        keys.par_iter_mut().zip(perm.par_iter()).for_each(|(s, &k)| *s = p.id[k as usize]);
+        std::mem::swap(&mut p.id, keys);
+    }
+
+    /// x += v' dt with v' the kicked velocity, then collisions; returns the largest speed.
+    fn drift(&mut self, dt: f32) -> f32 {
+        let b = &self.boundary;
+        let p = &mut self.particles;
+        p.position
+            .par_chunks_mut(CHUNK)
+            .zip(p.velocity.par_chunks_mut(CHUNK))
+            .zip(self.scratch.par_chunks(CHUNK))
+            .map(|((xs, vs), kicked)| {
+                let mut vmax2 = 0.0f32;
+                for ((x, v), &vk) in xs.iter_mut().zip(vs.iter_mut()).zip(kicked) {
+                    let (x1, v1) = b.collide(*x, *x + vk * dt, vk);
+                    *x = x1;
+                    *v = v1;
+                    vmax2 = vmax2.max(v1.length_squared());
+                }
+                vmax2
+            })
+            .reduce(|| 0.0, f32::max)
+            .sqrt()
+    }
+
+    fn measure_health(&self) -> Health {
+        let p = &self.particles;
+        let rho0 = self.valid.fluid.rest_density;
+        let mass = self.valid.fluid.mass as f64;
+        // Per-chunk partial sums added in chunk order: the same at any thread count.
+        let parts: Vec<(f64, f32, f32, f64, usize)> = (0..p.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
+                let (mut dev_sum, mut dev_max, mut v2max, mut ke, mut escaped) = (0.0f64, 0.0f32, 0.0f32, 0.0f64, 0);
+                for i in r {
+                    let dev = (p.density[i] / rho0 - 1.0).max(0.0);
+                    dev_sum += dev as f64;
+                    dev_max = dev_max.max(dev);
+                    let v2 = p.velocity[i].length_squared();
+                    v2max = v2max.max(v2);
+                    ke += 0.5 * mass * v2 as f64;
+                    escaped += self.boundary.is_escaped(p.position[i]) as usize;
+                }
+                (dev_sum, dev_max, v2max, ke, escaped)
+            })
+            .collect();
+        let n = p.len().max(1) as f64;
+        let mut h = Health { particles: p.len(), ..Default::default() };
+        let mut dev_sum = 0.0;
+        for (ds, dm, v2, ke, esc) in parts {
+            dev_sum += ds;
+            h.max_density_deviation = h.max_density_deviation.max(dm);
+            h.max_speed = h.max_speed.max(v2);
+            h.kinetic_energy += ke;
+            h.escaped += esc;
+        }
+        h.max_speed = h.max_speed.sqrt();
+        h.mean_density_deviation = (dev_sum / n) as f32;
+        h.mean_neighbours = (self.lists.total() as f64 / n) as f32;
+        h
+    }
+}
