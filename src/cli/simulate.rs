@@ -39,7 +39,10 @@ struct State<'a> {
 
 pub fn run(args: Args) -> Result<(), String> {
     let scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
-    let limits = Limits { max_particles: args.max_particles, ..Limits::default() };
+    let limits = Limits {
+        max_particles: args.max_particles,
+        ..Limits::default()
+    };
     let t0 = Instant::now();
     let mut sim = Simulation::from_scene(&scene, &limits).map_err(|e| e.to_string())?;
     let setup = t0.elapsed();
@@ -82,7 +85,10 @@ pub fn run(args: Args) -> Result<(), String> {
             );
         }
         if r.health.escaped > 0 {
-            return Err(format!("{} particles escaped the domain at frame {}", r.health.escaped, r.frame));
+            return Err(format!(
+                "{} particles escaped the domain at frame {}",
+                r.health.escaped, r.frame
+            ));
         }
     }
     let wall = t1.elapsed().as_secs_f64();
@@ -94,10 +100,26 @@ pub fn run(args: Args) -> Result<(), String> {
     println!("{:<28} {}", "frames capped by max_substeps", capped);
     println!("{:<28} {:.3}", "setup s", setup.as_secs_f64());
     println!("{:<28} {:.3}", "wall s", wall);
-    println!("{:<28} {:.3}", "simulated s per wall s", sim.time() / wall.max(1e-9));
-    println!("{:<28} {:.3e}", "particle-steps per s", particle_steps as f64 / wall.max(1e-9));
-    println!("{:<28} {:.1}", "mean neighbours", sim.health().mean_neighbours);
-    println!("{:<28} {:.1}", "state bytes per particle", sim.heap_bytes() as f64 / n.max(1) as f64);
+    println!(
+        "{:<28} {:.3}",
+        "simulated s per wall s",
+        sim.time() / wall.max(1e-9)
+    );
+    println!(
+        "{:<28} {:.3e}",
+        "particle-steps per s",
+        particle_steps as f64 / wall.max(1e-9)
+    );
+    println!(
+        "{:<28} {:.1}",
+        "mean neighbours",
+        sim.health().mean_neighbours
+    );
+    println!(
+        "{:<28} {:.1}",
+        "state bytes per particle",
+        sim.heap_bytes() as f64 / n.max(1) as f64
+    );
     if let Some(path) = args.out {
         let p = sim.particles();
         let state = State {

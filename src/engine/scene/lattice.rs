@@ -24,15 +24,21 @@ impl Shape {
     fn bounds(&self) -> ([f32; 3], [f32; 3]) {
         match *self {
             Shape::Block { min, max } => (min, max),
-            Shape::Ball { center: c, radius: r } => {
-                ([c[0] - r, c[1] - r, c[2] - r], [c[0] + r, c[1] + r, c[2] + r])
-            }
+            Shape::Ball {
+                center: c,
+                radius: r,
+            } => (
+                [c[0] - r, c[1] - r, c[2] - r],
+                [c[0] + r, c[1] + r, c[2] + r],
+            ),
         }
     }
 
     fn contains(&self, p: [f64; 3]) -> bool {
         match *self {
-            Shape::Block { min, max } => (0..3).all(|a| p[a] >= min[a] as f64 && p[a] < max[a] as f64),
+            Shape::Block { min, max } => {
+                (0..3).all(|a| p[a] >= min[a] as f64 && p[a] < max[a] as f64)
+            }
             Shape::Ball { center, radius } => {
                 let d2: f64 = (0..3).map(|a| (p[a] - center[a] as f64).powi(2)).sum();
                 d2 <= (radius as f64).powi(2)
@@ -44,17 +50,29 @@ impl Shape {
         let (lo, hi) = self.bounds();
         match *self {
             Shape::Block { .. } => (0..3).map(|a| (hi[a] - lo[a]) as f64).product(),
-            Shape::Ball { radius, .. } => 4.0 / 3.0 * std::f64::consts::PI * (radius as f64).powi(3),
+            Shape::Ball { radius, .. } => {
+                4.0 / 3.0 * std::f64::consts::PI * (radius as f64).powi(3)
+            }
         }
     }
 }
 
 fn shapes(scene: &Scene) -> Vec<(String, Shape, [f32; 3])> {
     let blocks = scene.blocks.iter().enumerate().map(|(i, b)| {
-        (format!("blocks[{i}]"), Shape::Block { min: b.min, max: b.max }, b.velocity)
+        (
+            format!("blocks[{i}]"),
+            Shape::Block {
+                min: b.min,
+                max: b.max,
+            },
+            b.velocity,
+        )
     });
     let balls = scene.spheres.iter().enumerate().map(|(i, s)| {
-        let shape = Shape::Ball { center: s.center, radius: s.radius };
+        let shape = Shape::Ball {
+            center: s.center,
+            radius: s.radius,
+        };
         (format!("spheres[{i}]"), shape, s.velocity)
     });
     blocks.chain(balls).collect()
@@ -91,6 +109,7 @@ fn for_each_point(
     scene: &Scene,
     fluid: &FluidParams,
     budget: u64,
+    limit: usize,
     mut visit: impl FnMut(&str, Vec3, Vec3) -> ControlFlow<()>,
 ) -> Result<(), SceneError> {
     let s = fluid.spacing as f64;
@@ -102,7 +121,7 @@ fn for_each_point(
             return Err(SceneError::TooManyParticles {
                 field: field.clone(),
                 count: estimate as u64,
-                limit: budget as usize,
+                limit,
             });
         }
         let (lo, hi) = shape.bounds();
@@ -116,7 +135,8 @@ fn for_each_point(
                         continue;
                     }
                     let j = scene.jitter as f64 * s;
-                    let p = [0, 1, 2].map(|a| (p[a] + j * jitter_unit(scene.seed, k, a as u64)) as f32);
+                    let p =
+                        [0, 1, 2].map(|a| (p[a] + j * jitter_unit(scene.seed, k, a as u64)) as f32);
                     let p = Vec3::from_array(p);
                     if scene.obstacles.iter().any(|o| o.contains(p)) {
                         continue;
@@ -132,10 +152,17 @@ fn for_each_point(
 }
 
 /// Counts the initial particles exactly, refusing past `budget` without allocating them.
-pub(crate) fn count_initial(scene: &Scene, fluid: &FluidParams, budget: u64) -> Result<u64, SceneError> {
+/// `limit` is the configured maximum reported in the error; `budget` what is left of it
+/// after the emitters.
+pub(crate) fn count_initial(
+    scene: &Scene,
+    fluid: &FluidParams,
+    budget: u64,
+    limit: usize,
+) -> Result<u64, SceneError> {
     let mut count = 0u64;
     let mut over: Option<String> = None;
-    for_each_point(scene, fluid, budget, |field, _, _| {
+    for_each_point(scene, fluid, budget, limit, |field, _, _| {
         count += 1;
         if count > budget {
             over = Some(field.to_string());
@@ -144,7 +171,11 @@ pub(crate) fn count_initial(scene: &Scene, fluid: &FluidParams, budget: u64) -> 
         ControlFlow::Continue(())
     })?;
     match over {
-        Some(field) => Err(SceneError::TooManyParticles { field, count, limit: budget as usize }),
+        Some(field) => Err(SceneError::TooManyParticles {
+            field,
+            count,
+            limit,
+        }),
         None => Ok(count),
     }
 }
@@ -161,7 +192,7 @@ pub fn fill(valid: &ValidScene) -> Particles {
         id: Vec::with_capacity(cap),
     };
     // Validation already walked these points, so the budget cannot be exceeded here.
-    let walked = for_each_point(&valid.scene, &valid.fluid, n as u64, |_, x, v| {
+    let walked = for_each_point(&valid.scene, &valid.fluid, n as u64, n, |_, x, v| {
         p.position.push(x);
         p.velocity.push(v);
         p.density.push(valid.fluid.rest_density);

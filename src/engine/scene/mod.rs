@@ -13,8 +13,10 @@ mod validate;
 
 pub use error::SceneError;
 pub use lattice::{fill, natural_emitter_rate};
-pub use presets::{PRESETS, Preset, preset, preset_names};
-pub use schema::{Block, Domain, Emitter, Fluid, FluidSphere, Obstacle, Scene, Solver, SolverMethod};
+pub use presets::{PRESETS, Preset, preset, preset_names, scaled_dam_break};
+pub use schema::{
+    Block, Domain, Emitter, Fluid, FluidSphere, Obstacle, Scene, Solver, SolverMethod,
+};
 pub use validate::{
     FluidParams, Limits, MAX_EMITTERS, MAX_FRAME_DT, MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS,
     NEIGHBOUR_RANGE, ValidScene, validate,
@@ -30,10 +32,20 @@ impl Scene {
         })
     }
 
-    /// Loads a scene from a preset name or, failing that, a JSON file path.
+    /// Loads a scene from a preset name, `scaled_dam_break:N` (the benchmark dam break
+    /// with about N particles), or a JSON file path.
     pub fn load(name_or_path: &str) -> Result<Scene, LoadError> {
         if let Some(scene) = preset(name_or_path) {
             return Ok(scene);
+        }
+        if let Some(n) = name_or_path.strip_prefix("scaled_dam_break:") {
+            let n = n.parse::<usize>().map_err(|_| {
+                SceneError::invalid(
+                    "scene",
+                    format!("`{name_or_path}`: N must be a whole number"),
+                )
+            })?;
+            return Ok(scaled_dam_break(n));
         }
         let path = std::path::Path::new(name_or_path);
         if !path.exists() && !name_or_path.ends_with(".json") {

@@ -50,6 +50,26 @@ pub fn preset_names() -> Vec<&'static str> {
     PRESETS.iter().map(|p| p.name).collect()
 }
 
+/// A dam break at the paper's kernel radius, mass and viscosity scaled to about
+/// `particles` particles, for benchmarks: a square column 0.4 m tall in the corner of a tank
+/// twice its length. k = 3 would compress a 0.4 m column by ≈3.7× and triple the neighbour
+/// counts, so the stiffness is raised to k = 80 m²/s² (hydrostatic compression ≈5%) to
+/// keep ≈20 neighbours per particle; the CFL substeps that brings come with it.
+pub fn scaled_dam_break(particles: usize) -> Scene {
+    let spacing = (0.02f32 / 998.29).cbrt();
+    let height = 0.4f32;
+    let layers = (height / spacing).round();
+    let side = ((particles as f32 / layers).sqrt().max(1.0) * spacing).max(2.0 * spacing);
+    let json = serde_json::json!({
+        "name": format!("scaled_dam_break_{particles}"),
+        "domain": { "min": [0.0, 0.0, 0.0], "max": [2.0 * side, side, 2.0 * height] },
+        "fluid": { "particle_mass": 0.02, "kernel_radius": 0.0457, "viscosity": 3.5, "stiffness": 80.0 },
+        "solver": { "method": "muller2003", "frame_dt": 0.01, "cfl": 0.4, "max_substeps": 64 },
+        "blocks": [{ "min": [0.0, 0.0, 0.0], "max": [side, side, layers * spacing] }]
+    });
+    serde_json::from_value(json).expect("scaled dam break is a valid scene")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -59,7 +79,8 @@ mod tests {
     fn every_preset_parses_and_validates() {
         for p in PRESETS {
             let scene = Scene::from_json(p.json).unwrap_or_else(|e| panic!("{}: {e}", p.name));
-            let valid = validate(&scene, &Limits::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name));
+            let valid =
+                validate(&scene, &Limits::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name));
             assert!(valid.max_particles > 0, "{} has no fluid", p.name);
         }
     }
@@ -67,7 +88,11 @@ mod tests {
     #[test]
     fn paper_preset_has_about_nine_thousand_particles() {
         let v = validate(&preset("paper").unwrap(), &Limits::default()).unwrap();
-        assert!((8_000..10_000).contains(&v.initial_particles), "{}", v.initial_particles);
+        assert!(
+            (8_000..10_000).contains(&v.initial_particles),
+            "{}",
+            v.initial_particles
+        );
         assert!((v.fluid.kernel_radius - 0.0457).abs() < 1e-6);
         assert!((v.fluid.mass - 0.02).abs() < 1e-9);
     }

@@ -85,6 +85,11 @@ pub struct Fluid {
     /// Surface tension coefficient σ, N/m; absent means no surface tension term at all.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub surface_tension: Option<f32>,
+    /// Clamp pressure at zero, p = max(0, k (ρ − ρ0)). Default false (the paper). Free
+    /// surfaces read below ρ0, and with a stiff k the negative pressure there pulls particles
+    /// into clumps (tensile instability); clamping removes that attraction.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub clamp_pressure: bool,
 }
 
 /// The pressure solver.
@@ -218,6 +223,7 @@ impl Default for Fluid {
             viscosity: default_viscosity(),
             stiffness: default_stiffness(),
             surface_tension: None,
+            clamp_pressure: false,
         }
     }
 }

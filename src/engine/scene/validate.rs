@@ -53,6 +53,8 @@ pub struct FluidParams {
     pub stiffness: f32,
     /// Surface tension σ, N/m, when the scene asks for it.
     pub surface_tension: Option<f32>,
+    /// Pressure is clamped at zero.
+    pub clamp_pressure: bool,
 }
 
 impl FluidParams {
@@ -81,7 +83,10 @@ fn finite(field: &str, v: f32) -> Result<f32, SceneError> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(SceneError::invalid(field, format!("must be a finite number, got {v}")))
+        Err(SceneError::invalid(
+            field,
+            format!("must be a finite number, got {v}"),
+        ))
     }
 }
 
@@ -90,7 +95,10 @@ fn positive(field: &str, v: f32) -> Result<f32, SceneError> {
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(SceneError::invalid(field, format!("must be positive, got {v}")))
+        Err(SceneError::invalid(
+            field,
+            format!("must be positive, got {v}"),
+        ))
     }
 }
 
@@ -99,7 +107,10 @@ fn non_negative(field: &str, v: f32) -> Result<f32, SceneError> {
     if v >= 0.0 {
         Ok(v)
     } else {
-        Err(SceneError::invalid(field, format!("must not be negative, got {v}")))
+        Err(SceneError::invalid(
+            field,
+            format!("must not be negative, got {v}"),
+        ))
     }
 }
 
@@ -128,7 +139,10 @@ fn check_box(
         if max[a] <= min[a] {
             return Err(SceneError::invalid(
                 format!("{field}.max"),
-                format!("must exceed min on every axis (axis {a}: {} <= {})", max[a], min[a]),
+                format!(
+                    "must exceed min on every axis (axis {a}: {} <= {})",
+                    max[a], min[a]
+                ),
             ));
         }
     }
@@ -195,7 +209,10 @@ fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
                 "give kernel_radius or kernel_ratio, not both",
             ));
         }
-        (None, Some(r)) => (positive("fluid.kernel_ratio", r)? * spacing, "fluid.kernel_ratio"),
+        (None, Some(r)) => (
+            positive("fluid.kernel_ratio", r)? * spacing,
+            "fluid.kernel_ratio",
+        ),
         (h, None) => (
             positive("fluid.kernel_radius", h.unwrap_or(0.0457))?,
             "fluid.kernel_radius",
@@ -212,6 +229,7 @@ fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
             Some(s) => Some(non_negative("fluid.surface_tension", s)?),
             None => None,
         },
+        clamp_pressure: f.clamp_pressure,
     };
     let n = params.expected_neighbours();
     let (lo, hi) = NEIGHBOUR_RANGE;
@@ -240,7 +258,10 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
     }
     let cfl = positive("solver.cfl", s.cfl)?;
     if cfl > 1.0 {
-        return Err(SceneError::invalid("solver.cfl", format!("must be in (0, 1], got {cfl}")));
+        return Err(SceneError::invalid(
+            "solver.cfl",
+            format!("must be in (0, 1], got {cfl}"),
+        ));
     }
     if s.max_substeps == 0 || s.max_substeps > MAX_SUBSTEPS {
         return Err(SceneError::invalid(
@@ -262,14 +283,20 @@ fn check_emitter(
     vec3(&format!("{f}.position"), e.position)?;
     vec3(&format!("{f}.direction"), e.direction)?;
     if e.direction.iter().map(|c| c * c).sum::<f32>() < 1e-12 {
-        return Err(SceneError::invalid(format!("{f}.direction"), "must not be zero"));
+        return Err(SceneError::invalid(
+            format!("{f}.direction"),
+            "must not be zero",
+        ));
     }
     positive(&format!("{f}.speed"), e.speed)?;
     let radius = positive(&format!("{f}.radius"), e.radius)?;
     if radius < 0.5 * fluid.spacing {
         return Err(SceneError::invalid(
             format!("{f}.radius"),
-            format!("must be at least half the particle spacing ({:.5} m)", 0.5 * fluid.spacing),
+            format!(
+                "must be at least half the particle spacing ({:.5} m)",
+                0.5 * fluid.spacing
+            ),
         ));
     }
     check_ball_inside(&f, e.position, radius, dmin, dmax)?;
@@ -317,11 +344,16 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
     check_solver(scene)?;
     let jitter = finite("jitter", scene.jitter)?;
     if !(0.0..0.5).contains(&jitter) {
-        return Err(SceneError::invalid("jitter", format!("must be in [0, 0.5), got {jitter}")));
+        return Err(SceneError::invalid(
+            "jitter",
+            format!("must be in [0, 0.5), got {jitter}"),
+        ));
     }
 
     let h = fluid.kernel_radius as f64;
-    let cells: f64 = (0..3).map(|a| ((dmax[a] - dmin[a]) as f64 / h).ceil().max(1.0)).product();
+    let cells: f64 = (0..3)
+        .map(|a| ((dmax[a] - dmin[a]) as f64 / h).ceil().max(1.0))
+        .product();
     if cells > limits.max_grid_cells as f64 {
         return Err(SceneError::invalid(
             "domain",
@@ -333,13 +365,22 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
     }
 
     if scene.blocks.len() + scene.spheres.len() > MAX_SHAPES {
-        return Err(SceneError::invalid("blocks", format!("at most {MAX_SHAPES} blocks and spheres")));
+        return Err(SceneError::invalid(
+            "blocks",
+            format!("at most {MAX_SHAPES} blocks and spheres"),
+        ));
     }
     if scene.emitters.len() > MAX_EMITTERS {
-        return Err(SceneError::invalid("emitters", format!("at most {MAX_EMITTERS} emitters")));
+        return Err(SceneError::invalid(
+            "emitters",
+            format!("at most {MAX_EMITTERS} emitters"),
+        ));
     }
     if scene.obstacles.len() > MAX_OBSTACLES {
-        return Err(SceneError::invalid("obstacles", format!("at most {MAX_OBSTACLES} obstacles")));
+        return Err(SceneError::invalid(
+            "obstacles",
+            format!("at most {MAX_OBSTACLES} obstacles"),
+        ));
     }
     for (i, b) in scene.blocks.iter().enumerate() {
         check_box(&format!("blocks[{i}]"), b.min, b.max, Some((dmin, dmax)))?;
@@ -368,7 +409,7 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
             });
         }
     }
-    let initial = lattice::count_initial(scene, &fluid, limit as u64 - total)?;
+    let initial = lattice::count_initial(scene, &fluid, limit as u64 - total, limit)?;
     Ok(ValidScene {
         scene: scene.clone(),
         fluid,

@@ -39,14 +39,26 @@ impl Boundary {
                 }
             }
         }
+        let mut clamped = false;
         for a in 0..3 {
             if x1[a] < self.min[a] {
                 x1[a] = self.min[a];
                 v[a] = v[a].max(0.0);
+                clamped = true;
             }
             if x1[a] > self.max[a] && !(a == 2 && self.open_top) {
                 x1[a] = self.max[a];
                 v[a] = v[a].min(0.0);
+                clamped = true;
+            }
+        }
+        // A wall clamp can push a particle back into an obstacle that touches the wall (or
+        // one obstacle's way out can lead into another): then the move is refused and the
+        // particle stays where it legally was, at rest.
+        if clamped || self.obstacles.len() > 1 {
+            let blocked = |x: Vec3| self.obstacles.iter().any(|o| o.contains(x));
+            if blocked(x1) && !blocked(x0) {
+                return (x0, Vec3::ZERO);
             }
         }
         (x1, v)
@@ -91,7 +103,11 @@ fn hit_box(lo: Vec3, hi: Vec3, x0: Vec3, x1: Vec3) -> Option<(Vec3, Vec3)> {
             }
         }
         let mut p = x1;
-        p[axis] = if sign < 0.0 { lo[axis] - skin } else { hi[axis] + skin };
+        p[axis] = if sign < 0.0 {
+            lo[axis] - skin
+        } else {
+            hi[axis] + skin
+        };
         let mut n = Vec3::ZERO;
         n[axis] = sign;
         return Some((p, n));
@@ -124,7 +140,11 @@ fn hit_box(lo: Vec3, hi: Vec3, x0: Vec3, x1: Vec3) -> Option<(Vec3, Vec3)> {
     let mut n = Vec3::ZERO;
     n[axis] = -d[axis].signum();
     let mut p = x0 + d * t_in;
-    p[axis] = if n[axis] < 0.0 { lo[axis] - skin } else { hi[axis] + skin };
+    p[axis] = if n[axis] < 0.0 {
+        lo[axis] - skin
+    } else {
+        hi[axis] + skin
+    };
     Some((p, n))
 }
 
@@ -164,13 +184,22 @@ mod tests {
     use super::*;
 
     fn boundary(obstacles: Vec<Obstacle>) -> Boundary {
-        Boundary { min: Vec3::ZERO, max: Vec3::ONE, open_top: false, obstacles }
+        Boundary {
+            min: Vec3::ZERO,
+            max: Vec3::ONE,
+            open_top: false,
+            obstacles,
+        }
     }
 
     #[test]
     fn walls_clamp_and_stop_the_normal_velocity() {
         let b = boundary(vec![]);
-        let (x, v) = b.collide(Vec3::splat(0.5), Vec3::new(1.3, 0.5, -0.2), Vec3::new(3.0, 1.0, -2.0));
+        let (x, v) = b.collide(
+            Vec3::splat(0.5),
+            Vec3::new(1.3, 0.5, -0.2),
+            Vec3::new(3.0, 1.0, -2.0),
+        );
         assert_eq!(x, Vec3::new(1.0, 0.5, 0.0));
         assert_eq!(v, Vec3::new(0.0, 1.0, 0.0));
         assert!(!b.is_escaped(x));
@@ -178,9 +207,16 @@ mod tests {
 
     #[test]
     fn a_fast_particle_cannot_tunnel_through_a_thin_box() {
-        let wall = Obstacle::Box { min: [0.49, 0.0, 0.0], max: [0.51, 1.0, 1.0] };
+        let wall = Obstacle::Box {
+            min: [0.49, 0.0, 0.0],
+            max: [0.51, 1.0, 1.0],
+        };
         let b = boundary(vec![wall.clone()]);
-        let (x, v) = b.collide(Vec3::new(0.1, 0.5, 0.5), Vec3::new(0.9, 0.5, 0.5), Vec3::new(80.0, 0.0, 0.0));
+        let (x, v) = b.collide(
+            Vec3::new(0.1, 0.5, 0.5),
+            Vec3::new(0.9, 0.5, 0.5),
+            Vec3::new(80.0, 0.0, 0.0),
+        );
         assert!(x.x < 0.49, "stopped at {x}");
         assert!(!wall.contains(x));
         assert_eq!(v.x, 0.0);
@@ -188,16 +224,26 @@ mod tests {
 
     #[test]
     fn a_fast_particle_cannot_tunnel_through_a_ball() {
-        let ball = Obstacle::Sphere { center: [0.5, 0.5, 0.5], radius: 0.05 };
+        let ball = Obstacle::Sphere {
+            center: [0.5, 0.5, 0.5],
+            radius: 0.05,
+        };
         let b = boundary(vec![ball.clone()]);
-        let (x, v) = b.collide(Vec3::new(0.5, 0.5, 0.95), Vec3::new(0.5, 0.5, 0.05), Vec3::new(0.0, 1.0, -50.0));
+        let (x, v) = b.collide(
+            Vec3::new(0.5, 0.5, 0.95),
+            Vec3::new(0.5, 0.5, 0.05),
+            Vec3::new(0.0, 1.0, -50.0),
+        );
         assert!(x.z > 0.55 && !ball.contains(x), "stopped at {x}");
         assert_eq!(v, Vec3::new(0.0, 1.0, 0.0));
     }
 
     #[test]
     fn a_particle_created_inside_an_obstacle_is_pushed_out() {
-        let ball = Obstacle::Sphere { center: [0.5, 0.5, 0.5], radius: 0.1 };
+        let ball = Obstacle::Sphere {
+            center: [0.5, 0.5, 0.5],
+            radius: 0.1,
+        };
         let b = boundary(vec![ball.clone()]);
         let p = Vec3::new(0.52, 0.5, 0.5);
         let (x, _) = b.collide(p, p, Vec3::ZERO);

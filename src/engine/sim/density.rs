@@ -3,7 +3,7 @@
 
 use super::grid::Grid;
 use super::kernels::Kernels;
-use super::neighbours::{CHUNK, NeighbourLists, for_each_candidate};
+use super::neighbours::{CHUNK, NeighbourLists};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -18,7 +18,6 @@ pub fn density_pass(
     density: &mut [f32],
 ) {
     let h2 = kernels.h2;
-    let self_term = h2 * h2 * h2;
     let scale = mass * kernels.poly6_coef;
     lists.resize_for(positions.len());
     density
@@ -29,17 +28,35 @@ pub fn density_pass(
             list.begin(dens.len());
             for (k, rho) in dens.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
-                // Σ (h² − r²)³; the constant factor is applied once at the end.
-                let mut sum = 0.0f32;
-                for_each_candidate(grid, positions, i, h2, |j, _, r2| {
-                    list.indices.push(j as u32);
-                    let q = h2 - r2;
-                    sum += q * q * q;
-                });
+                *rho = scale * scan(grid, positions, i, h2, &mut list.indices);
                 list.end_particle();
-                *rho = scale * (sum + self_term);
             }
         });
+}
+
+/// Appends particle i's neighbours (self excluded) to `out` and returns Σ (h² − r²)³ over
+/// them and itself. Branch-free: only ≈15% of the 27-cell candidates are within h, a rate
+/// a branch predictor cannot learn, so every candidate is written and the length advances
+/// only on a hit.
+#[inline]
+fn scan(grid: &Grid, positions: &[Vec3], i: usize, h2: f32, out: &mut Vec<u32>) -> f32 {
+    let xi = positions[i];
+    let mut sum = 0.0f32;
+    grid.for_each_neighbour_row(grid.coords(xi), |range| {
+        let base = out.len();
+        out.resize(base + range.len(), 0);
+        let mut len = base;
+        for (j, &xj) in range.clone().zip(&positions[range]) {
+            let r2 = (xi - xj).length_squared();
+            let inside = r2 < h2;
+            let q = if inside { h2 - r2 } else { 0.0 };
+            sum += q * q * q;
+            out[len] = j as u32;
+            len += (inside & (j != i)) as usize;
+        }
+        out.truncate(len);
+    });
+    sum
 }
 
 #[cfg(test)]
@@ -95,7 +112,14 @@ mod tests {
         let pos = sorted_positions(&raw, &mut grid);
         let mut lists = NeighbourLists::default();
         let mut density = vec![0.0; pos.len()];
-        density_pass(&grid, &pos, &Kernels::new(h), mass, &mut lists, &mut density);
+        density_pass(
+            &grid,
+            &pos,
+            &Kernels::new(h),
+            mass,
+            &mut lists,
+            &mut density,
+        );
         let centre = Vec3::splat(5.5 * s);
         let i = (0..pos.len())
             .min_by(|&a, &b| pos[a].distance(centre).total_cmp(&pos[b].distance(centre)))

@@ -47,7 +47,12 @@ impl Grid {
     pub fn coords(&self, p: Vec3) -> [usize; 3] {
         let q = (p - self.origin) * self.inv_cell;
         // `as` saturates (NaN → 0), so a wild position still lands in a real cell.
-        [0, 1, 2].map(|a| (q[a].floor() as i64).clamp(0, self.dims[a] as i64 - 1) as usize)
+        let axis = |v: f32, n: usize| (v.floor() as i64).clamp(0, n as i64 - 1) as usize;
+        [
+            axis(q.x, self.dims[0]),
+            axis(q.y, self.dims[1]),
+            axis(q.z, self.dims[2]),
+        ]
     }
 
     #[inline]

@@ -32,6 +32,8 @@ pub struct ForceParams {
     pub gravity: Vec3,
     /// Surface tension σ, N/m.
     pub surface_tension: Option<f32>,
+    /// Lowest pressure, Pa: 0 when clamped, −∞ for the paper's state equation.
+    pub pressure_floor: f32,
 }
 
 /// What the force pass saw.
@@ -67,8 +69,12 @@ pub fn force_pass(
 ) -> ForceStats {
     // Monomorphised so a scene without surface tension runs no code for it.
     match params.surface_tension {
-        Some(sigma) => run::<true>(params, sigma, positions, velocities, density, lists, dt, v_out),
-        None => run::<false>(params, 0.0, positions, velocities, density, lists, dt, v_out),
+        Some(sigma) => run::<true>(
+            params, sigma, positions, velocities, density, lists, dt, v_out,
+        ),
+        None => run::<false>(
+            params, 0.0, positions, velocities, density, lists, dt, v_out,
+        ),
     }
 }
 
@@ -85,6 +91,7 @@ fn run<const TENSION: bool>(
 ) -> ForceStats {
     let k = &params.kernels;
     let (h, m, rho0, stiff) = (k.h, params.mass, params.rest_density, params.stiffness);
+    let floor = params.pressure_floor;
     let pressure_scale = m * k.spiky_grad_coef * 0.5;
     let visc_scale = m * params.viscosity * k.visc_lap_coef;
     // Kelager's threshold |n| > 7.065 m⁻¹ at h = 0.0457 m, scaled with 1/h.
@@ -98,7 +105,7 @@ fn run<const TENSION: bool>(
             for (kk, vo) in out.iter_mut().enumerate() {
                 let i = c * CHUNK + kk;
                 let (xi, vi, rho_i) = (positions[i], velocities[i], density[i]);
-                let p_i = stiff * (rho_i - rho0);
+                let p_i = (stiff * (rho_i - rho0)).max(floor);
                 let (mut fp, mut fv) = (Vec3::ZERO, Vec3::ZERO);
                 let (mut normal, mut lap) = (Vec3::ZERO, 0.0f32);
                 for &j in list.of(kk) {
@@ -110,7 +117,7 @@ fn run<const TENSION: bool>(
                     let q = h - r;
                     // Coincident particles have no pressure direction; viscosity still acts.
                     if r > 0.0 {
-                        let p_j = stiff * (density[j] - rho0);
+                        let p_j = (stiff * (density[j] - rho0)).max(floor);
                         fp += d * ((p_i + p_j) * inv_rho_j * q * q / r);
                     }
                     fv += (velocities[j] - vi) * (q * inv_rho_j);

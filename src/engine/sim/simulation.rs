@@ -15,7 +15,9 @@ use super::muller2003::{ForceParams, force_pass};
 use super::neighbours::{CHUNK, NeighbourLists};
 use super::particles::Particles;
 use super::report::{FrameReport, Health};
-use crate::engine::scene::{FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate};
+use crate::engine::scene::{
+    FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
+};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -53,8 +55,15 @@ impl Simulation {
         let scene = &valid.scene;
         let fluid = valid.fluid;
         let particles = fill(&valid);
-        let (min, max) = (Vec3::from_array(scene.domain.min), Vec3::from_array(scene.domain.max));
-        let emitters: Vec<_> = scene.emitters.iter().map(|e| EmitterState::new(e, fluid.spacing)).collect();
+        let (min, max) = (
+            Vec3::from_array(scene.domain.min),
+            Vec3::from_array(scene.domain.max),
+        );
+        let emitters: Vec<_> = scene
+            .emitters
+            .iter()
+            .map(|e| EmitterState::new(e, fluid.spacing))
+            .collect();
         let gravity = Vec3::from_array(scene.gravity);
         let SolverMethod::Muller2003 = scene.solver.method;
         let force = ForceParams {
@@ -65,8 +74,17 @@ impl Simulation {
             viscosity: fluid.viscosity,
             gravity,
             surface_tension: fluid.surface_tension,
+            pressure_floor: if fluid.clamp_pressure {
+                0.0
+            } else {
+                f32::NEG_INFINITY
+            },
         };
-        let initial_speed = particles.velocity.iter().map(|v| v.length()).fold(0.0, f32::max);
+        let initial_speed = particles
+            .velocity
+            .iter()
+            .map(|v| v.length())
+            .fold(0.0, f32::max);
         let jet_speed = scene.emitters.iter().map(|e| e.speed).fold(0.0, f32::max);
         // No flow in this scene can be faster than ten times the sum of what it starts with,
         // what gravity gives across the domain's diagonal, and the speed of sound.
@@ -78,7 +96,12 @@ impl Simulation {
             keys: Vec::new(),
             perm: Vec::new(),
             scratch: Vec::new(),
-            boundary: Boundary { min, max, open_top: scene.domain.open_top, obstacles: scene.obstacles.clone() },
+            boundary: Boundary {
+                min,
+                max,
+                open_top: scene.domain.open_top,
+                obstacles: scene.obstacles.clone(),
+            },
             emitters,
             force,
             frame: 0,
@@ -177,7 +200,12 @@ impl Simulation {
         let (frame_dt, max_substeps) = (solver.frame_dt as f64, solver.max_substeps);
         let t_end = (self.frame + 1) as f64 * frame_dt;
         let mut t = self.frame as f64 * frame_dt;
-        let mut report = FrameReport { frame: self.frame + 1, time: t_end, min_dt: f32::INFINITY, ..Default::default() };
+        let mut report = FrameReport {
+            frame: self.frame + 1,
+            time: t_end,
+            min_dt: f32::INFINITY,
+            ..Default::default()
+        };
         let before = self.particles.len();
         loop {
             let remaining = t_end - t;
@@ -208,7 +236,11 @@ impl Simulation {
     }
 
     fn unstable(&self, t: f64, reason: String) -> SimError {
-        SimError::Unstable { frame: self.frame + 1, time: t, reason }
+        SimError::Unstable {
+            frame: self.frame + 1,
+            time: t,
+            reason,
+        }
     }
 
     fn substep(&mut self, t: f64, dt: f64) -> Result<(), SimError> {
@@ -218,16 +250,43 @@ impl Simulation {
         let p = &mut self.particles;
         p.density.resize(n, 0.0);
         let f = &self.force;
-        density_pass(&self.grid, &p.position, &f.kernels, f.mass, &mut self.lists, &mut p.density);
+        density_pass(
+            &self.grid,
+            &p.position,
+            &f.kernels,
+            f.mass,
+            &mut self.lists,
+            &mut p.density,
+        );
         self.scratch.resize(n, Vec3::ZERO);
-        let stats = force_pass(f, &p.position, &p.velocity, &p.density, &self.lists, dt as f32, &mut self.scratch);
+        let stats = force_pass(
+            f,
+            &p.position,
+            &p.velocity,
+            &p.density,
+            &self.lists,
+            dt as f32,
+            &mut self.scratch,
+        );
         if let Some(i) = stats.non_finite {
-            return Err(self.unstable(t, format!("particle {} got a non-finite acceleration", self.particles.id[i])));
+            return Err(self.unstable(
+                t,
+                format!(
+                    "particle {} got a non-finite acceleration",
+                    self.particles.id[i]
+                ),
+            ));
         }
         self.last_max_accel = stats.max_accel2.sqrt();
         let max_speed = self.drift(dt as f32);
-        if !(max_speed <= self.blowup_speed) {
-            return Err(self.unstable(t, format!("speed {max_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s", self.blowup_speed)));
+        if max_speed.is_nan() || max_speed > self.blowup_speed {
+            return Err(self.unstable(
+                t,
+                format!(
+                    "speed {max_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
+                    self.blowup_speed
+                ),
+            ));
         }
         self.last_max_speed = max_speed;
         Ok(())
@@ -254,11 +313,16 @@ impl Simulation {
         let perm = &self.perm;
         self.scratch.resize(p.len(), Vec3::ZERO);
         for arr in [&mut p.position, &mut p.velocity] {
-            self.scratch.par_iter_mut().zip(perm.par_iter()).for_each(|(s, &k)| *s = arr[k as usize]);
+            self.scratch
+                .par_iter_mut()
+                .zip(perm.par_iter())
+                .for_each(|(s, &k)| *s = arr[k as usize]);
             std::mem::swap(arr, &mut self.scratch);
         }
         let keys = &mut self.keys;
-        keys.par_iter_mut().zip(perm.par_iter()).for_each(|(s, &k)| *s = p.id[k as usize]);
+        keys.par_iter_mut()
+            .zip(perm.par_iter())
+            .for_each(|(s, &k)| *s = p.id[k as usize]);
         std::mem::swap(&mut p.id, keys);
     }
 
@@ -293,7 +357,8 @@ impl Simulation {
             .into_par_iter()
             .map(|c| {
                 let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
-                let (mut dev_sum, mut dev_max, mut v2max, mut ke, mut escaped) = (0.0f64, 0.0f32, 0.0f32, 0.0f64, 0);
+                let (mut dev_sum, mut dev_max, mut v2max, mut ke, mut escaped) =
+                    (0.0f64, 0.0f32, 0.0f32, 0.0f64, 0);
                 for i in r {
                     let dev = (p.density[i] / rho0 - 1.0).max(0.0);
                     dev_sum += dev as f64;
@@ -307,7 +372,10 @@ impl Simulation {
             })
             .collect();
         let n = p.len().max(1) as f64;
-        let mut h = Health { particles: p.len(), ..Default::default() };
+        let mut h = Health {
+            particles: p.len(),
+            ..Default::default()
+        };
         let mut dev_sum = 0.0;
         for (ds, dm, v2, ke, esc) in parts {
             dev_sum += ds;
