@@ -20,6 +20,9 @@ pub struct Args {
     /// Write the final particle state as JSON to this file.
     #[arg(long)]
     out: Option<std::path::PathBuf>,
+    /// Break the state bytes per particle down by buffer.
+    #[arg(long)]
+    memory: bool,
     /// Most particles the scene may create.
     #[arg(long, default_value_t = Limits::default().max_particles)]
     max_particles: usize,
@@ -120,6 +123,11 @@ pub fn run(args: Args) -> Result<(), String> {
         "state bytes per particle",
         sim.heap_bytes() as f64 / n.max(1) as f64
     );
+    if args.memory {
+        for (part, bytes) in sim.memory() {
+            println!("  {:<26} {:.1}", part, bytes as f64 / n.max(1) as f64);
+        }
+    }
     if let Some(path) = args.out {
         let p = sim.particles();
         let state = State {

@@ -1,32 +1,44 @@
-//! The uniform neighbour grid: cells of size ≥ h, particles counting-sorted by cell.
+//! The uniform neighbour grid, counting-sorted, with cells split finer along x.
 //!
-//! After [`Grid::sort`], the particles of cell `c` are the index range
-//! `cell_start[c]..cell_start[c + 1]`, and because cells are numbered x-fastest the three
-//! cells x−1..x+1 of one row are one contiguous range: a 3×3×3 neighbourhood is 9 ranges.
-//! Positions outside the grid are clamped into the border cells, which keeps the search
-//! correct (distances are still checked) for fluid above an open top.
+//! Cells are h × h in y and z but h / [`X_SPLIT`] along x, numbered x-fastest, so one
+//! (y, z) row of cells is one contiguous range of the sorted particles. A neighbourhood
+//! query walks the 3 × 3 rows around a particle, skips rows whose y–z distance is already
+//! at least h, and in each remaining row takes only the x cells within
+//! w = √(h² − d²) of the particle: about half the candidates of a plain 27-cell scan, for
+//! X_SPLIT times the cell offsets (4 bytes each).
+//! Positions outside the grid are clamped into the border cells, and border rows count
+//! as unbounded, which keeps the search exact for fluid above an open top.
 
 use glam::Vec3;
 use std::ops::Range;
+
+/// How many times finer the cells are along x than h.
+pub const X_SPLIT: usize = 2;
 
 /// A dense grid over the domain box with `cell_start` offsets into the sorted particles.
 #[derive(Clone, Debug)]
 pub struct Grid {
     origin: Vec3,
-    inv_cell: f32,
+    /// Cell size along y and z (≥ h), metres.
+    cell: f32,
+    /// Reciprocal cell sizes along x, y, z, 1/m.
+    inv_cell: Vec3,
     dims: [usize; 3],
     /// Start of each cell's particles in sorted order; one extra entry at the end.
     cell_start: Vec<u32>,
 }
 
 impl Grid {
-    /// A grid covering `[min, max]` (metres) with cubic cells of side `cell` ≥ h.
+    /// A grid covering `[min, max]` (metres) for support radius `cell` ≥ h: cells of
+    /// `cell` along y and z and `cell / X_SPLIT` along x.
     pub fn new(min: Vec3, max: Vec3, cell: f32) -> Self {
-        let extent = (max - min) / cell;
+        let inv_cell = Vec3::new(X_SPLIT as f32 / cell, 1.0 / cell, 1.0 / cell);
+        let extent = (max - min) * inv_cell;
         let dims = [0, 1, 2].map(|a| (extent[a].ceil() as usize).max(1));
         Self {
             origin: min,
-            inv_cell: 1.0 / cell,
+            cell,
+            inv_cell,
             dims,
             cell_start: vec![0; dims[0] * dims[1] * dims[2] + 1],
         }
@@ -63,10 +75,10 @@ impl Grid {
     /// Counting-sorts particles by cell: writes each particle's cell into `keys` and a
     /// stable permutation into `perm` (`sorted[k] = old[perm[k]]`), and fills the cell
     /// offsets for the sorted order. Stable, so ties keep their order: deterministic.
-    pub fn sort(&mut self, positions: &[Vec3], keys: &mut Vec<u32>, perm: &mut Vec<u32>) {
+    /// `keys` must have one slot per particle.
+    pub fn sort(&mut self, positions: &[Vec3], keys: &mut [u32], perm: &mut Vec<u32>) {
         use rayon::prelude::*;
         let n = positions.len();
-        keys.resize(n, 0);
         keys.par_iter_mut()
             .zip(positions.par_iter())
             .for_each(|(k, &p)| *k = self.linear(self.coords(p)) as u32);
@@ -92,20 +104,57 @@ impl Grid {
         self.cell_start = cursor;
     }
 
-    /// Calls `visit` with the particle ranges of the 9 rows that make up the 3×3×3 block of
-    /// cells around cell `c` (clipped at the grid's faces).
+    /// Calls `visit` with particle ranges that together hold every particle within `h` of
+    /// `p` (and some beyond it): for each of the 3 × 3 (y, z) rows around `p` that can
+    /// reach within h, the run of x cells within reach. `h` must not exceed the cell size.
     #[inline]
-    pub fn for_each_neighbour_row(&self, c: [usize; 3], mut visit: impl FnMut(Range<usize>)) {
-        let x0 = c[0].saturating_sub(1);
-        let x1 = (c[0] + 1).min(self.dims[0] - 1);
-        for z in c[2].saturating_sub(1)..=(c[2] + 1).min(self.dims[2] - 1) {
-            for y in c[1].saturating_sub(1)..=(c[1] + 1).min(self.dims[1] - 1) {
+    pub fn for_each_neighbour_row(&self, p: Vec3, h: f32, mut visit: impl FnMut(Range<usize>)) {
+        let q = p - self.origin;
+        let cy = axis(q.y * self.inv_cell.y, self.dims[1]);
+        let cz = axis(q.z * self.inv_cell.z, self.dims[2]);
+        let h2 = h * h;
+        let (ny, nz) = (self.dims[1], self.dims[2]);
+        for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
+            let dz = self.gap(q.z, z, nz);
+            for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+                let d2 = dz * dz + {
+                    let dy = self.gap(q.y, y, ny);
+                    dy * dy
+                };
+                if d2 >= h2 {
+                    continue;
+                }
+                let w = (h2 - d2).sqrt();
+                let x0 = axis((q.x - w) * self.inv_cell.x, self.dims[0]);
+                let x1 = axis((q.x + w) * self.inv_cell.x, self.dims[0]);
                 let a = self.cell_start[self.linear([x0, y, z])] as usize;
                 let b = self.cell_start[self.linear([x1, y, z]) + 1] as usize;
                 visit(a..b);
             }
         }
     }
+
+    /// Distance along y or z from offset `q` (metres from the origin) to cell `c` of `n`;
+    /// border cells extend to infinity because clamped particles live in them.
+    #[inline]
+    fn gap(&self, q: f32, c: usize, n: usize) -> f32 {
+        let lo = c as f32 * self.cell;
+        let below = if c == 0 { 0.0 } else { lo - q };
+        let above = if c + 1 == n {
+            0.0
+        } else {
+            q - (lo + self.cell)
+        };
+        below.max(above).max(0.0)
+    }
+}
+
+/// Cell index of a scaled coordinate along one axis of `n` cells, clamped into the grid.
+/// `as` truncates toward zero and saturates (NaN → 0); after the clamp that equals floor,
+/// and it avoids a libm `floorf` call in the hottest loop.
+#[inline]
+fn axis(v: f32, n: usize) -> usize {
+    (v as i64).clamp(0, n as i64 - 1) as usize
 }
 
 #[cfg(test)]
@@ -121,7 +170,7 @@ mod tests {
                 Vec3::new((f * 0.37).fract(), (f * 0.61).fract(), (f * 0.11).fract())
             })
             .collect();
-        let (mut keys, mut perm) = (Vec::new(), Vec::new());
+        let (mut keys, mut perm) = (vec![0; pos.len()], Vec::new());
         g.sort(&pos, &mut keys, &mut perm);
         let mut seen = vec![false; pos.len()];
         for w in perm.windows(2) {
@@ -142,6 +191,11 @@ mod tests {
     fn positions_outside_are_clamped_into_border_cells() {
         let g = Grid::new(Vec3::ZERO, Vec3::splat(1.0), 0.25);
         assert_eq!(g.coords(Vec3::new(-5.0, 0.5, 9.0)), [0, 2, 3]);
+        // x cells are 0.25 / X_SPLIT wide.
+        assert_eq!(
+            g.coords(Vec3::new(0.3, 0.5, 9.0))[0],
+            (0.3 / (0.25 / X_SPLIT as f32)) as usize
+        );
         assert_eq!(g.coords(Vec3::splat(f32::NAN)), [0, 0, 0]);
     }
 }

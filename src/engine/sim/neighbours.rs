@@ -28,16 +28,33 @@ impl ChunkNeighbours {
         &self.indices[self.offsets[k] as usize..self.offsets[k + 1] as usize]
     }
 
-    /// Starts a rebuild for `len` particles, keeping capacity but trimming gross excess.
+    /// Starts a rebuild for `len` particles. Capacity aims at 1/32 over what the last
+    /// build needed and is trimmed when over 1/20: neighbour counts change slowly, so this
+    /// rarely reallocates yet keeps the lists near 4 bytes per neighbour.
     pub(crate) fn begin(&mut self, len: usize) {
         let needed = self.indices.len();
-        if self.indices.capacity() > needed + needed / 2 + 1024 {
-            self.indices.shrink_to(needed + needed / 8);
-        }
+        let target = needed + needed / 32 + 64;
         self.indices.clear();
+        if self.indices.capacity() > needed + needed / 20 + 128 {
+            self.indices.shrink_to(target);
+        } else if self.indices.capacity() < target {
+            self.indices.reserve_exact(target);
+        }
         self.offsets.clear();
         self.offsets.reserve_exact(len + 1);
         self.offsets.push(0);
+    }
+
+    /// Makes room for one more particle's list without the doubling growth of `push`:
+    /// grows by a 32nd (at least 256 entries) when under 256 entries are free; a
+    /// particle with more neighbours than that falls back to `push`'s doubling.
+    #[inline]
+    pub(crate) fn reserve_particle(&mut self) {
+        let free = self.indices.capacity() - self.indices.len();
+        if free < 256 {
+            self.indices
+                .reserve_exact((self.indices.len() / 32).max(256));
+        }
     }
 
     /// Closes the current particle's list.
@@ -91,12 +108,14 @@ pub fn for_each_candidate(
     mut visit: impl FnMut(usize, Vec3, f32),
 ) {
     let xi = positions[i];
-    grid.for_each_neighbour_row(grid.coords(xi), |range| {
-        for j in range.clone() {
-            let d = xi - positions[j];
+    grid.for_each_neighbour_row(xi, h2.sqrt(), |range| {
+        let start = range.start;
+        // Iterating the slice (not indexing it) keeps bounds checks out of the hot loop.
+        for (k, &xj) in positions[range].iter().enumerate() {
+            let d = xi - xj;
             let r2 = d.length_squared();
-            if r2 < h2 && j != i {
-                visit(j, d, r2);
+            if r2 < h2 && start + k != i {
+                visit(start + k, d, r2);
             }
         }
     });

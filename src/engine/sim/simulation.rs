@@ -28,8 +28,7 @@ pub struct Simulation {
     particles: Particles,
     grid: Grid,
     lists: NeighbourLists,
-    /// Cell key per particle during the sort; reused as the id buffer when reordering.
-    keys: Vec<u32>,
+    /// Sort permutation (`sorted[k] = old[perm[k]]`).
     perm: Vec<u32>,
     /// Reorder buffer, then the kicked velocities of the force pass.
     scratch: Vec<Vec3>,
@@ -93,7 +92,6 @@ impl Simulation {
         let mut sim = Self {
             grid: Grid::new(min, max, fluid.kernel_radius),
             lists: NeighbourLists::default(),
-            keys: Vec::new(),
             perm: Vec::new(),
             scratch: Vec::new(),
             boundary: Boundary {
@@ -160,17 +158,29 @@ impl Simulation {
     /// Bytes of heap the simulation state holds (particles, sort buffers, neighbour lists
     /// and grid).
     pub fn heap_bytes(&self) -> usize {
+        self.memory().iter().map(|(_, b)| b).sum()
+    }
+
+    /// Heap bytes by part: (name, bytes), capacities included.
+    pub fn memory(&self) -> Vec<(&'static str, usize)> {
         let p = &self.particles;
-        let per = |cap: usize, size: usize| cap * size;
-        per(p.position.capacity(), 12)
-            + per(p.velocity.capacity(), 12)
-            + per(p.density.capacity(), 4)
-            + per(p.id.capacity(), 4)
-            + per(self.keys.capacity(), 4)
-            + per(self.perm.capacity(), 4)
-            + per(self.scratch.capacity(), 12)
-            + self.lists.heap_bytes()
-            + self.grid.heap_bytes()
+        let offsets: usize = self
+            .lists
+            .chunks
+            .iter()
+            .map(|c| c.offsets.capacity() * 4)
+            .sum();
+        vec![
+            ("position", p.position.capacity() * 12),
+            ("velocity", p.velocity.capacity() * 12),
+            ("density", p.density.capacity() * 4),
+            ("id", p.id.capacity() * 4),
+            ("sort permutation", self.perm.capacity() * 4),
+            ("scratch", self.scratch.capacity() * 12),
+            ("neighbour offsets", offsets),
+            ("neighbour indices", self.lists.heap_bytes() - offsets),
+            ("grid", self.grid.heap_bytes()),
+        ]
     }
 
     /// Largest stable substep for the current state, seconds: the CFL limit
@@ -248,7 +258,6 @@ impl Simulation {
         self.sort_by_cell();
         let n = self.particles.len();
         let p = &mut self.particles;
-        p.density.resize(n, 0.0);
         let f = &self.force;
         density_pass(
             &self.grid,
@@ -307,11 +316,17 @@ impl Simulation {
     }
 
     /// Counting sort by cell, then gathers every per-particle array into sorted order.
+    ///
+    /// The density buffer doubles as the sort keys and then as the id gather buffer: the
+    /// density pass rewrites it right after, and it saves 4 bytes per particle.
     fn sort_by_cell(&mut self) {
         let p = &mut self.particles;
-        self.grid.sort(&p.position, &mut self.keys, &mut self.perm);
+        let n = p.len();
+        p.density.resize(n, 0.0);
+        let keys: &mut [u32] = bytemuck::cast_slice_mut(&mut p.density);
+        self.grid.sort(&p.position, keys, &mut self.perm);
         let perm = &self.perm;
-        self.scratch.resize(p.len(), Vec3::ZERO);
+        self.scratch.resize(n, Vec3::ZERO);
         for arr in [&mut p.position, &mut p.velocity] {
             self.scratch
                 .par_iter_mut()
@@ -319,11 +334,10 @@ impl Simulation {
                 .for_each(|(s, &k)| *s = arr[k as usize]);
             std::mem::swap(arr, &mut self.scratch);
         }
-        let keys = &mut self.keys;
         keys.par_iter_mut()
             .zip(perm.par_iter())
             .for_each(|(s, &k)| *s = p.id[k as usize]);
-        std::mem::swap(&mut p.id, keys);
+        p.id.copy_from_slice(keys);
     }
 
     /// x += v' dt with v' the kicked velocity, then collisions; returns the largest speed.
