@@ -221,3 +221,15 @@ fn obstacles_hold_fluid_out_under_a_dam_break() {
         .count();
     assert!(past > 0, "the flow should go over the weir");
 }
+
+#[test]
+fn a_fluid_too_stiff_for_its_substep_cap_is_refused_up_front() {
+    let s = scene(serde_json::json!({
+        "domain": { "min": [0.0, 0.0, 0.0], "max": [0.3, 0.3, 0.3] },
+        "fluid": { "particle_spacing": 0.01, "kernel_ratio": 1.7, "stiffness": 1e6 },
+        "solver": { "max_substeps": 64 },
+        "blocks": [{ "min": [0.0, 0.0, 0.0], "max": [0.1, 0.1, 0.1] }]
+    }));
+    let err = Simulation::from_scene(&s, &Limits::default()).unwrap_err();
+    assert_eq!(err.field(), Some("solver.max_substeps"), "{err}");
+}

@@ -272,6 +272,30 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// Refuses a scene whose fluid needs more substeps per frame than allowed even at rest:
+/// the CFL limit λ h / √k and the viscous limit 0.125 h² ρ0 / μ do not depend on the flow.
+fn check_substeps_at_rest(scene: &Scene, fluid: &FluidParams) -> Result<(), SceneError> {
+    let s = &scene.solver;
+    let h = fluid.kernel_radius as f64;
+    let mut dt = s.cfl as f64 * h / (fluid.stiffness as f64).sqrt();
+    if fluid.viscosity > 0.0 {
+        dt = dt.min(0.125 * h * h * fluid.rest_density as f64 / fluid.viscosity as f64);
+    }
+    let needed = (s.frame_dt as f64 / dt).ceil();
+    if needed > s.max_substeps as f64 {
+        return Err(SceneError::invalid(
+            "solver.max_substeps",
+            format!(
+                "is {}, but this fluid needs at least {needed:.0} substeps per frame even at rest \
+                 (largest stable substep {dt:.3e} s with stiffness {} and viscosity {}); raise \
+                 max_substeps, shorten frame_dt, or soften the fluid",
+                s.max_substeps, fluid.stiffness, fluid.viscosity
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn check_emitter(
     i: usize,
     e: &Emitter,
@@ -342,6 +366,7 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
     check_box("domain", dmin, dmax, None)?;
     let fluid = resolve_fluid(scene)?;
     check_solver(scene)?;
+    check_substeps_at_rest(scene, &fluid)?;
     let jitter = finite("jitter", scene.jitter)?;
     if !(0.0..0.5).contains(&jitter) {
         return Err(SceneError::invalid(

@@ -3,7 +3,7 @@
 
 use super::grid::Grid;
 use super::kernels::Kernels;
-use super::neighbours::{CHUNK, NeighbourLists, for_each_candidate};
+use super::neighbours::{CHUNK, NeighbourLists};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -17,8 +17,7 @@ pub fn density_pass(
     lists: &mut NeighbourLists,
     density: &mut [f32],
 ) {
-    let h2 = kernels.h2;
-    let self_term = h2 * h2 * h2;
+    let h = kernels.h;
     let scale = mass * kernels.poly6_coef;
     lists.resize_for(positions.len());
     density
@@ -27,22 +26,53 @@ pub fn density_pass(
         .enumerate()
         .for_each(|(c, (dens, list))| {
             list.begin(dens.len());
+            let mut buf = vec![0u32; 1024];
             for (k, rho) in dens.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
-                // Σ (h² − r²)³; the constant factor is applied once at the end. A
-                // branch-free variant (write every candidate, advance on hits) was measured
-                // 1.2–1.45× slower here: the hit branch predicts better than it seems.
-                let mut sum = 0.0f32;
-                list.reserve_particle();
-                for_each_candidate(grid, positions, i, h2, |j, _, r2| {
-                    list.indices.push(j as u32);
-                    let q = h2 - r2;
-                    sum += q * q * q;
-                });
+                let (sum, hits) = scan(grid, positions, i, h, &mut buf);
+                list.reserve_particle(hits);
+                list.indices.extend_from_slice(&buf[..hits]);
                 list.end_particle();
-                *rho = scale * (sum + self_term);
+                *rho = scale * sum;
             }
         });
+}
+
+/// Writes particle i's neighbours (self excluded) to the front of `buf` and returns
+/// Σ (h² − r²)³ over them and itself (the caller applies the constant factor) with the
+/// neighbour count.
+///
+/// Branch-free over candidates: once the flow has disordered the initial lattice, which of
+/// a particle's candidates lie within h is as good as random, and a branch on it
+/// mispredicts about every third candidate. Every candidate index is written at the fill
+/// position and the fill count advances only on a hit. Measured 1.12× faster than a branch
+/// on a developed dam break (and 0.8× on the still-regular initial lattice).
+#[inline]
+fn scan(grid: &Grid, positions: &[Vec3], i: usize, h: f32, buf: &mut Vec<u32>) -> (f32, usize) {
+    let xi = positions[i];
+    let h2 = h * h;
+    let mut sum = 0.0f32;
+    let mut n = 0usize;
+    grid.for_each_neighbour_row(xi, h, |range| {
+        if buf.len() < n + range.len() {
+            buf.resize((n + range.len()).next_power_of_two(), 0);
+        }
+        let start = range.start;
+        for (k, &xj) in positions[range].iter().enumerate() {
+            let r2 = (xi - xj).length_squared();
+            // Self is a candidate too (r² = 0): it adds the self term h⁶ here.
+            let q = (h2 - r2).max(0.0);
+            sum += q * q * q;
+            let j = start + k;
+            // `buf` holds n + range.len() slots, so this store always lands; `get_mut`
+            // keeps the bounds check off the panic path.
+            if let Some(slot) = buf.get_mut(n) {
+                *slot = j as u32;
+            }
+            n += ((r2 < h2) & (j != i)) as usize;
+        }
+    });
+    (sum, n)
 }
 
 #[cfg(test)]

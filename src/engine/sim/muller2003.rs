@@ -41,6 +41,8 @@ pub struct ForceParams {
 pub struct ForceStats {
     /// Largest |a|², m²/s⁴.
     pub max_accel2: f32,
+    /// Largest |v + a dt|², m²/s², before any collision.
+    pub max_speed2: f32,
     /// A particle whose acceleration or new velocity was not finite, if any.
     pub non_finite: Option<usize>,
 }
@@ -49,6 +51,7 @@ impl ForceStats {
     fn merge(a: Self, b: Self) -> Self {
         Self {
             max_accel2: a.max_accel2.max(b.max_accel2),
+            max_speed2: a.max_speed2.max(b.max_speed2),
             non_finite: match (a.non_finite, b.non_finite) {
                 (Some(x), Some(y)) => Some(x.min(y)),
                 (x, y) => x.or(y),
@@ -141,6 +144,7 @@ fn run<const TENSION: bool>(
                     stats.non_finite = Some(i);
                 }
                 stats.max_accel2 = stats.max_accel2.max(a2);
+                stats.max_speed2 = stats.max_speed2.max(v_new.length_squared());
                 *vo = v_new;
             }
             stats

@@ -45,15 +45,14 @@ impl ChunkNeighbours {
         self.offsets.push(0);
     }
 
-    /// Makes room for one more particle's list without the doubling growth of `push`:
-    /// grows by a 32nd (at least 256 entries) when under 256 entries are free; a
-    /// particle with more neighbours than that falls back to `push`'s doubling.
+    /// Makes room for one more particle's `count` neighbours without the doubling growth
+    /// of `push`: grows by a 32nd (at least 256 entries) when short.
     #[inline]
-    pub(crate) fn reserve_particle(&mut self) {
+    pub(crate) fn reserve_particle(&mut self, count: usize) {
         let free = self.indices.capacity() - self.indices.len();
-        if free < 256 {
-            self.indices
-                .reserve_exact((self.indices.len() / 32).max(256));
+        if free < count {
+            let grow = (self.indices.len() / 32).max(256).max(count);
+            self.indices.reserve_exact(grow);
         }
     }
 

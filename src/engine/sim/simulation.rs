@@ -286,17 +286,18 @@ impl Simulation {
                 ),
             ));
         }
-        self.last_max_accel = stats.max_accel2.sqrt();
-        let max_speed = self.drift(dt as f32);
-        if max_speed.is_nan() || max_speed > self.blowup_speed {
+        let kicked_speed = stats.max_speed2.sqrt();
+        if kicked_speed > self.blowup_speed {
             return Err(self.unstable(
                 t,
                 format!(
-                    "speed {max_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
+                    "speed {kicked_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
                     self.blowup_speed
                 ),
             ));
         }
+        self.last_max_accel = stats.max_accel2.sqrt();
+        let max_speed = self.drift(dt as f32);
         self.last_max_speed = max_speed;
         Ok(())
     }
@@ -402,5 +403,47 @@ impl Simulation {
         h.mean_density_deviation = (dev_sum / n) as f32;
         h.mean_neighbours = (self.lists.total() as f64 / n) as f32;
         h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::scene::preset;
+
+    fn dam_break() -> Simulation {
+        Simulation::from_scene(&preset("dam_break").unwrap(), &Limits::default()).unwrap()
+    }
+
+    /// Steps a tampered simulation: it must stop with an `unstable` error mentioning
+    /// `what`, leave every other particle as it was, and stay stopped.
+    fn assert_stops(mut sim: Simulation, what: &str) {
+        let err = sim.step_frame().expect_err("the blow-up must be detected");
+        assert!(err.to_string().contains(what), "{err}");
+        assert_eq!(sim.frame(), 0);
+        let bad = sim
+            .particles()
+            .velocity
+            .iter()
+            .filter(|v| !v.is_finite() || v.length() > 1e5)
+            .count();
+        assert_eq!(bad, 1, "only the tampered particle may be wild");
+        assert!(sim.particles().position.iter().all(|x| x.is_finite()));
+        assert_eq!(sim.step_frame().unwrap_err(), err);
+        assert_eq!(sim.failure(), Some(&err));
+    }
+
+    #[test]
+    fn a_non_finite_velocity_stops_the_simulation_before_it_spreads() {
+        let mut sim = dam_break();
+        sim.particles.velocity[0] = Vec3::new(f32::NAN, 0.0, 0.0);
+        assert_stops(sim, "non-finite");
+    }
+
+    #[test]
+    fn a_speed_past_the_blow_up_bound_stops_the_simulation() {
+        let mut sim = dam_break();
+        sim.particles.velocity[0] = Vec3::new(0.0, 0.0, 1e6);
+        assert_stops(sim, "blow-up bound");
     }
 }

@@ -1,0 +1,104 @@
+//! The `toonwater` binary: simulate, presets, and the not-yet-built serve.
+
+use std::process::Command;
+
+fn toonwater(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_toonwater"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("toonwater-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn simulate_prints_a_line_per_frame_and_a_table_and_writes_the_state() {
+    let dir = temp_dir("simulate");
+    let state = dir.join("state.json");
+    let (ok, stdout, stderr) = toonwater(&[
+        "simulate",
+        "dam_break",
+        "--frames",
+        "3",
+        "--out",
+        state.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let frame_lines = stdout
+        .lines()
+        .filter(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
+        .count();
+    assert_eq!(frame_lines, 3, "{stdout}");
+    for row in [
+        "frames",
+        "particles",
+        "total substeps",
+        "wall s",
+        "particle-steps per s",
+    ] {
+        assert!(
+            stdout.lines().any(|l| l.starts_with(row)),
+            "no `{row}` row in\n{stdout}"
+        );
+    }
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&state).unwrap()).unwrap();
+    assert_eq!(json["frame"], 3);
+    assert_eq!(
+        json["position"].as_array().unwrap().len(),
+        json["particles"].as_u64().unwrap() as usize
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn simulate_names_the_bad_field_of_a_scene_file() {
+    let dir = temp_dir("badscene");
+    let path = dir.join("bad.json");
+    std::fs::write(
+        &path,
+        r#"{"domain": {"min": [0,0,0], "max": [1,1,1]}, "solver": {"frame_dt": -1}}"#,
+    )
+    .unwrap();
+    let (ok, _, stderr) = toonwater(&["simulate", path.to_str().unwrap(), "--frames", "1"]);
+    assert!(!ok);
+    assert!(stderr.contains("solver.frame_dt"), "{stderr}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn an_unknown_preset_lists_the_known_ones() {
+    let (ok, _, stderr) = toonwater(&["simulate", "tsunami", "--frames", "1"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("dam_break") && stderr.contains("paper"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn presets_list_and_print_json_that_parses_back() {
+    let (ok, stdout, _) = toonwater(&["presets"]);
+    assert!(ok);
+    for name in ["dam_break", "drop", "fountain", "paper"] {
+        assert!(stdout.contains(name), "{stdout}");
+        let (ok, json, _) = toonwater(&["presets", name]);
+        assert!(ok);
+        toonwater::engine::scene::Scene::from_json(&json).unwrap();
+    }
+}
+
+#[test]
+fn serve_says_it_is_not_built_yet_and_fails() {
+    let (ok, _, stderr) = toonwater(&["serve"]);
+    assert!(!ok);
+    assert!(stderr.contains("not built yet"), "{stderr}");
+}
