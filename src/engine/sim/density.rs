@@ -42,37 +42,63 @@ pub fn density_pass(
 /// Σ (h² − r²)³ over them and itself (the caller applies the constant factor) with the
 /// neighbour count.
 ///
-/// Branch-free over candidates: once the flow has disordered the initial lattice, which of
-/// a particle's candidates lie within h is as good as random, and a branch on it
-/// mispredicts about every third candidate. Every candidate index is written at the fill
-/// position and the fill count advances only on a hit. Measured 1.12× faster than a branch
-/// on a developed dam break (and 0.8× on the still-regular initial lattice).
+/// Two passes, both short of dependency chains and unpredictable branches. The candidate
+/// pass only compacts: once the flow has disordered the initial lattice, which candidates
+/// lie within h is as good as random (a branch on it mispredicts about every third), so
+/// every index is written at the fill position and the count advances on a hit. The sum
+/// then runs over the ≈20 hits instead of the ≈75 candidates, so its serial floating-point
+/// adds stay few.
 #[inline]
 fn scan(grid: &Grid, positions: &[Vec3], i: usize, h: f32, buf: &mut Vec<u32>) -> (f32, usize) {
     let xi = positions[i];
     let h2 = h * h;
-    let mut sum = 0.0f32;
+    let (rows, count) = grid.neighbour_rows(xi, h);
+    let candidates: usize = rows[..count].iter().map(|&(a, b)| (b - a) as usize).sum();
+    if buf.len() < candidates {
+        buf.resize(candidates.next_power_of_two(), 0);
+    }
     let mut n = 0usize;
-    grid.for_each_neighbour_row(xi, h, |range| {
-        if buf.len() < n + range.len() {
-            buf.resize((n + range.len()).next_power_of_two(), 0);
-        }
-        let start = range.start;
-        for (k, &xj) in positions[range].iter().enumerate() {
-            let r2 = (xi - xj).length_squared();
-            // Self is a candidate too (r² = 0): it adds the self term h⁶ here.
-            let q = (h2 - r2).max(0.0);
-            sum += q * q * q;
-            let j = start + k;
-            // `buf` holds n + range.len() slots, so this store always lands; `get_mut`
-            // keeps the bounds check off the panic path.
-            if let Some(slot) = buf.get_mut(n) {
-                *slot = j as u32;
-            }
-            n += ((r2 < h2) & (j != i)) as usize;
-        }
-    });
+    for &(a, b) in &rows[..count] {
+        n = compact_row(
+            xi,
+            &positions[a as usize..b as usize],
+            a,
+            i as u32,
+            h2,
+            &mut buf[..],
+            n,
+        );
+    }
+    // Self contributes (h² − 0)³.
+    let mut sum = h2 * h2 * h2;
+    for &j in &buf[..n] {
+        let q = h2 - (xi - positions[j as usize]).length_squared();
+        sum += q * q * q;
+    }
     (sum, n)
+}
+
+/// Appends to `buf[n..]` the indices (`base` + k) of the `row` positions within h of `xi`,
+/// skipping `me`; returns the new fill count. `buf` must have room for the whole row.
+#[inline(always)]
+fn compact_row(
+    xi: Vec3,
+    row: &[Vec3],
+    base: u32,
+    me: u32,
+    h2: f32,
+    buf: &mut [u32],
+    mut n: usize,
+) -> usize {
+    for (k, &xj) in row.iter().enumerate() {
+        let r2 = (xi - xj).length_squared();
+        let j = base + k as u32;
+        if let Some(slot) = buf.get_mut(n) {
+            *slot = j;
+        }
+        n += ((r2 < h2) & (j != me)) as usize;
+    }
+    n
 }
 
 #[cfg(test)]

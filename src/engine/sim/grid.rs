@@ -134,6 +134,19 @@ impl Grid {
         }
     }
 
+    /// The same ranges as [`Grid::for_each_neighbour_row`], collected: at most 9, as
+    /// `(start, end)` pairs in the first `count` entries.
+    #[inline]
+    pub fn neighbour_rows(&self, p: Vec3, h: f32) -> ([(u32, u32); 9], usize) {
+        let mut rows = [(0u32, 0u32); 9];
+        let mut count = 0;
+        self.for_each_neighbour_row(p, h, |r| {
+            rows[count] = (r.start as u32, r.end as u32);
+            count += 1;
+        });
+        (rows, count)
+    }
+
     /// Distance along y or z from offset `q` (metres from the origin) to cell `c` of `n`;
     /// border cells extend to infinity because clamped particles live in them.
     #[inline]

@@ -81,6 +81,64 @@ pub fn force_pass(
     }
 }
 
+/// Scalars of the force pass, copied into one place so the hot loop keeps them in
+/// registers.
+#[derive(Clone, Copy)]
+struct Consts {
+    kernels: Kernels,
+    mass: f32,
+    rest_density: f32,
+    stiffness: f32,
+    floor: f32,
+}
+
+impl Consts {
+    #[inline(always)]
+    fn pressure(&self, rho: f32) -> f32 {
+        (self.stiffness * (rho - self.rest_density)).max(self.floor)
+    }
+}
+
+/// The neighbour sums of one particle: Σ (p_i + p_j)/ρ_j (h − r)² d/r (pressure),
+/// Σ (v_j − v_i)(h − r)/ρ_j (viscosity), and for surface tension the colour-field
+/// gradient and Laplacian. Constant factors are applied by the caller.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn neighbour_sums<const TENSION: bool>(
+    c: &Consts,
+    xi: Vec3,
+    vi: Vec3,
+    p_i: f32,
+    neighbours: &[u32],
+    positions: &[Vec3],
+    velocities: &[Vec3],
+    density: &[f32],
+) -> (Vec3, Vec3, Vec3, f32) {
+    let k = &c.kernels;
+    let (mut fp, mut fv) = (Vec3::ZERO, Vec3::ZERO);
+    let (mut normal, mut lap) = (Vec3::ZERO, 0.0f32);
+    for &j in neighbours {
+        let j = j as usize;
+        let d = xi - positions[j];
+        let r2 = d.length_squared();
+        let r = r2.sqrt();
+        let rho_j = density[j];
+        let inv_rho_j = 1.0 / rho_j;
+        let q = k.h - r;
+        // Coincident particles have no pressure direction; viscosity still acts.
+        if r > 0.0 {
+            let p_j = c.pressure(rho_j);
+            fp += d * ((p_i + p_j) * inv_rho_j * q * q / r);
+        }
+        fv += (velocities[j] - vi) * (q * inv_rho_j);
+        if TENSION {
+            normal += k.poly6_grad(d, r2) * (c.mass * inv_rho_j);
+            lap += k.poly6_laplacian(r2) * (c.mass * inv_rho_j);
+        }
+    }
+    (fp, fv, normal, lap)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn run<const TENSION: bool>(
     params: &ForceParams,
@@ -93,12 +151,18 @@ fn run<const TENSION: bool>(
     v_out: &mut [Vec3],
 ) -> ForceStats {
     let k = &params.kernels;
-    let (h, m, rho0, stiff) = (k.h, params.mass, params.rest_density, params.stiffness);
-    let floor = params.pressure_floor;
+    let consts = Consts {
+        kernels: *k,
+        mass: params.mass,
+        rest_density: params.rest_density,
+        stiffness: params.stiffness,
+        floor: params.pressure_floor,
+    };
+    let m = params.mass;
     let pressure_scale = m * k.spiky_grad_coef * 0.5;
     let visc_scale = m * params.viscosity * k.visc_lap_coef;
     // Kelager's threshold |n| > 7.065 m⁻¹ at h = 0.0457 m, scaled with 1/h.
-    let tension_threshold = 7.065 * 0.0457 / h;
+    let tension_threshold = 7.065 * 0.0457 / k.h;
     v_out
         .par_chunks_mut(CHUNK)
         .zip(lists.chunks.par_iter())
@@ -108,27 +172,17 @@ fn run<const TENSION: bool>(
             for (kk, vo) in out.iter_mut().enumerate() {
                 let i = c * CHUNK + kk;
                 let (xi, vi, rho_i) = (positions[i], velocities[i], density[i]);
-                let p_i = (stiff * (rho_i - rho0)).max(floor);
-                let (mut fp, mut fv) = (Vec3::ZERO, Vec3::ZERO);
-                let (mut normal, mut lap) = (Vec3::ZERO, 0.0f32);
-                for &j in list.of(kk) {
-                    let j = j as usize;
-                    let d = xi - positions[j];
-                    let r2 = d.length_squared();
-                    let r = r2.sqrt();
-                    let inv_rho_j = 1.0 / density[j];
-                    let q = h - r;
-                    // Coincident particles have no pressure direction; viscosity still acts.
-                    if r > 0.0 {
-                        let p_j = (stiff * (density[j] - rho0)).max(floor);
-                        fp += d * ((p_i + p_j) * inv_rho_j * q * q / r);
-                    }
-                    fv += (velocities[j] - vi) * (q * inv_rho_j);
-                    if TENSION {
-                        normal += k.poly6_grad(d, r2) * (m * inv_rho_j);
-                        lap += k.poly6_laplacian(r2) * (m * inv_rho_j);
-                    }
-                }
+                let p_i = consts.pressure(rho_i);
+                let (fp, fv, normal, mut lap) = neighbour_sums::<TENSION>(
+                    &consts,
+                    xi,
+                    vi,
+                    p_i,
+                    list.of(kk),
+                    positions,
+                    velocities,
+                    density,
+                );
                 let mut force = fp * pressure_scale + fv * visc_scale;
                 if TENSION {
                     lap += k.poly6_laplacian(0.0) * (m / rho_i);
