@@ -233,3 +233,45 @@ fn a_fluid_too_stiff_for_its_substep_cap_is_refused_up_front() {
     let err = Simulation::from_scene(&s, &Limits::default()).unwrap_err();
     assert_eq!(err.field(), Some("solver.max_substeps"), "{err}");
 }
+
+/// Largest distance of any particle from the centroid, metres.
+fn max_radius(sim: &Simulation) -> f32 {
+    let p = &sim.particles().position;
+    let c = p.iter().copied().sum::<glam::Vec3>() / p.len() as f32;
+    p.iter().map(|x| x.distance(c)).fold(0.0, f32::max)
+}
+
+#[test]
+fn surface_tension_pulls_a_weightless_cube_towards_a_ball() {
+    let cube = |sigma: Option<f32>| {
+        let mut fluid = serde_json::json!({ "particle_spacing": 0.01, "kernel_ratio": 1.7,
+                                            "stiffness": 20.0, "viscosity": 0.2, "clamp_pressure": true });
+        if let Some(s) = sigma {
+            fluid["surface_tension"] = serde_json::json!(s);
+        }
+        scene(serde_json::json!({
+            "gravity": [0.0, 0.0, 0.0],
+            "domain": { "min": [0.0, 0.0, 0.0], "max": [0.3, 0.3, 0.3] },
+            "fluid": fluid,
+            "blocks": [{ "min": [0.1, 0.1, 0.1], "max": [0.2, 0.2, 0.2] }]
+        }))
+    };
+    let run = |s: Scene| {
+        let mut sim = sim(&s);
+        let r0 = max_radius(&sim);
+        for _ in 0..40 {
+            sim.step_frame().unwrap();
+        }
+        (r0, max_radius(&sim))
+    };
+    let (r0, plain) = run(cube(None));
+    let (_, tense) = run(cube(Some(0.0728)));
+    // Water's σ = 0.0728 N/m. The corners of a 10 cm cube sit √3 × 4.5 cm out; a ball of
+    // the same volume has a radius of 6.2 cm. Surface tension must pull the corners in,
+    // markedly more than without it (weightless and clamped, the plain cube stays put).
+    assert!(
+        tense < plain - 0.004,
+        "with tension {tense:.4} m, without {plain:.4} m (start {r0:.4} m)"
+    );
+    assert!(tense > 0.055, "collapsed below a ball: {tense:.4} m");
+}
