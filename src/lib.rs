@@ -7,6 +7,8 @@
 //!     solvers, boundaries, health checks).
 //!   - [`engine::mesh`]: the triangle mesh type that the surface stage produces and the
 //!     exporter and renderer consume.
+//!   - [`engine::surface`]: particles → sparse colour field → marching cubes → closed mesh.
+//!   - [`engine::export`]: meshes as binary glTF (`.glb`), y-up.
 //! - `server` (arrives with the service issue): sessions, REST and WebSocket over axum.
 //!
 //! The binary (`src/main.rs`) is the CLI: `serve` (the default) plus offline subcommands.

@@ -4,6 +4,8 @@
 //! that the CLI and the server call. Work is data-parallel with rayon and deterministic at
 //! any thread count.
 
+pub mod export;
 pub mod mesh;
 pub mod scene;
 pub mod sim;
+pub mod surface;

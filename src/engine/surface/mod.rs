@@ -1,0 +1,189 @@
+//! Surface extraction: particles → colour field on a sparse grid → marching cubes → mesh.
+//!
+//! [`extract`] is the entry point. The stages, one file each: [`field`] (which blocks the
+//! particles reach, and the field sampled in a block), [`lut`] (the 256-case tables),
+//! [`marching_cubes`] (one block's triangles), `stitch` (blocks joined into one indexed
+//! mesh), [`normals`], [`smoothing`], and [`checks`] (closedness and volume, for tests and
+//! callers that want to verify a mesh).
+
+pub mod checks;
+#[cfg(test)]
+mod dense_reference;
+pub mod field;
+pub mod lut;
+pub mod marching_cubes;
+pub mod normals;
+pub mod smoothing;
+mod stitch;
+#[cfg(test)]
+mod tests;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::engine::mesh::Mesh;
+use field::{BlockField, Lattice};
+
+/// Knobs of the surface extraction. Build with [`SurfaceParams::for_spacing`] and change
+/// what you need; [`SurfaceParams::validate`] says what is out of range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceParams {
+    /// Rest spacing of the particles, m. Each particle carries a volume of `spacing³`.
+    pub particle_spacing: f32,
+    /// Marching-cubes cell size, m. Default: half the particle spacing.
+    pub cell_size: f32,
+    /// Support radius of the field's poly6 kernel, m. Default: twice the particle spacing
+    /// (about 30 particles in reach); larger is smoother and rounder, and costs ∝ radius³.
+    pub kernel_radius: f32,
+    /// Iso-level of the colour field, dimensionless (1 deep inside the fluid). Default 0.5:
+    /// on a flat surface the field is 0.5 where the particles' volume ends.
+    pub iso_level: f32,
+    /// Taubin smoothing iterations on the mesh; 0 turns smoothing off. Default 2.
+    pub smoothing_iterations: u32,
+    /// Most grid cells the sparse grid may sample; past it [`extract`] fails with
+    /// [`SurfaceError::TooManyCells`]. Default 2²⁷ (≈134 M cells, ≈1 s of work).
+    pub max_cells: u64,
+}
+
+impl SurfaceParams {
+    /// The documented defaults for particles `spacing` metres apart.
+    pub fn for_spacing(spacing: f32) -> Self {
+        Self {
+            particle_spacing: spacing,
+            cell_size: spacing / 2.0,
+            kernel_radius: 2.0 * spacing,
+            iso_level: 0.5,
+            smoothing_iterations: 2,
+            max_cells: 1 << 27,
+        }
+    }
+
+    /// Checks every knob is finite and in range.
+    pub fn validate(&self) -> Result<(), SurfaceError> {
+        let bad = |what: &'static str| Err(SurfaceError::InvalidParams(what));
+        let positive = |x: f32| x.is_finite() && x > 0.0;
+        if !positive(self.particle_spacing) {
+            return bad("particle_spacing must be a positive number of metres");
+        }
+        if !positive(self.cell_size) {
+            return bad("cell_size must be a positive number of metres");
+        }
+        // Field work per particle grows as (kernel_radius / cell_size)³.
+        if !positive(self.kernel_radius) || self.kernel_radius > 16.0 * self.cell_size {
+            return bad("kernel_radius must be positive and at most 16 cell sizes");
+        }
+        if self.kernel_radius < self.cell_size {
+            return bad("kernel_radius must be at least one cell size");
+        }
+        if !(self.iso_level.is_finite() && self.iso_level > 0.0 && self.iso_level < 1.0) {
+            return bad("iso_level must lie strictly between 0 and 1");
+        }
+        if self.smoothing_iterations > 100 {
+            return bad("smoothing_iterations must be at most 100");
+        }
+        Ok(())
+    }
+}
+
+/// Why a surface could not be extracted.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SurfaceError {
+    /// A parameter is out of range; the message names it.
+    #[error("invalid surface parameters: {0}")]
+    InvalidParams(&'static str),
+    /// A particle position is NaN or infinite.
+    #[error("particle {index} has a non-finite position")]
+    NonFinitePosition {
+        /// Index of the particle.
+        index: usize,
+    },
+    /// A particle is too far from the origin for the grid.
+    #[error("particle {index} is farther than {limit} m from the origin on some axis")]
+    OutOfRange {
+        /// Index of the particle.
+        index: usize,
+        /// The largest coordinate magnitude allowed, m.
+        limit: f32,
+    },
+    /// Velocities were given but not one per particle.
+    #[error("{velocities} velocities for {positions} particles")]
+    VelocityCount {
+        /// Number of positions.
+        positions: usize,
+        /// Number of velocities.
+        velocities: usize,
+    },
+    /// The fluid reaches more grid cells than `max_cells` allows.
+    #[error(
+        "the surface needs {cells} grid cells, more than the limit of {max}; use a larger cell_size"
+    )]
+    TooManyCells {
+        /// Cells the sparse grid would sample.
+        cells: u64,
+        /// The limit, `SurfaceParams::max_cells`.
+        max: u64,
+    },
+    /// The mesh would have more vertices than u32 indices address.
+    #[error("the mesh would have {vertices} vertices, more than u32 indices address")]
+    TooManyVertices {
+        /// Vertex count.
+        vertices: u64,
+    },
+    /// A broken internal invariant (a bug, not bad input).
+    #[error("internal error in surface extraction: {0}")]
+    Internal(&'static str),
+}
+
+/// Extracts the fluid surface from particle `positions` (m, z up).
+///
+/// With `velocities` (m/s, one per particle) the mesh carries per-vertex fluid speeds,
+/// kernel-weighted like the field. The mesh is closed, manifold and wound outward; its
+/// vertex order is the same at every thread count. No particles give an empty mesh.
+pub fn extract(
+    positions: &[Vec3],
+    velocities: Option<&[Vec3]>,
+    params: &SurfaceParams,
+) -> Result<Mesh, SurfaceError> {
+    params.validate()?;
+    if let Some(v) = velocities.filter(|v| v.len() != positions.len()) {
+        return Err(SurfaceError::VelocityCount {
+            positions: positions.len(),
+            velocities: v.len(),
+        });
+    }
+    let lattice = Lattice::new(
+        params.cell_size,
+        params.kernel_radius,
+        params.particle_spacing.powi(3),
+    );
+    let lists = field::bin_particles(positions, &lattice)?;
+    let cells = lists.keys.len() as u64 * (field::BLOCK as u64).pow(3);
+    if cells > params.max_cells {
+        return Err(SurfaceError::TooManyCells {
+            cells,
+            max: params.max_cells,
+        });
+    }
+    let speeds: Option<Vec<f32>> = velocities.map(|v| v.par_iter().map(|v| v.length()).collect());
+    let iso = params.iso_level;
+    let blocks: Vec<_> = (0..lists.keys.len())
+        .into_par_iter()
+        .map_init(
+            || (BlockField::default(), marching_cubes::Scratch::default()),
+            |(field, scratch), i| {
+                let block = field::key_block(lists.keys[i]);
+                field.fill(
+                    block,
+                    lists.particles_of(i),
+                    positions,
+                    speeds.as_deref(),
+                    &lattice,
+                );
+                marching_cubes::triangulate(field, iso, &lattice, field::key_of, scratch)
+            },
+        )
+        .collect();
+    let mut mesh = stitch::stitch(&lists.keys, &blocks, speeds.is_some())?;
+    smoothing::taubin(&mut mesh, params.smoothing_iterations);
+    Ok(mesh)
+}

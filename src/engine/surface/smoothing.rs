@@ -1,0 +1,134 @@
+//! Taubin λ|μ mesh smoothing: removes the bumps that isotropic kernels leave on flat water
+//! without the shrinking plain Laplacian smoothing causes.
+//!
+//! Each iteration is a Laplacian step forward by λ and one back by μ (Taubin 1995, "A
+//! signal processing approach to fair surface design"), with uniform weights over each
+//! vertex's one-ring. Normals get the same filter and are renormalised, so shading follows
+//! the smoothed shape. Each step reads the previous positions only, so vertices update in
+//! parallel with a result independent of the thread count.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::engine::mesh::Mesh;
+
+/// Taubin's forward factor.
+pub const LAMBDA: f32 = 0.5;
+/// Taubin's backward factor (|μ| slightly above λ: pass band k ≈ 0.1).
+pub const MU: f32 = -0.53;
+
+/// Vertex one-rings in compressed rows: `neighbours[starts[v]..starts[v + 1]]`.
+pub struct OneRings {
+    starts: Vec<usize>,
+    neighbours: Vec<u32>,
+}
+
+impl OneRings {
+    /// One-rings from the triangles' directed edges. In a closed, consistently wound mesh
+    /// each undirected edge appears once in each direction, so every neighbour is listed
+    /// exactly once as an outgoing edge.
+    pub fn new(vertices: usize, indices: &[[u32; 3]]) -> Self {
+        let mut starts = vec![0usize; vertices + 1];
+        for t in indices {
+            for &a in t {
+                starts[a as usize + 1] += 1;
+            }
+        }
+        for v in 0..vertices {
+            starts[v + 1] += starts[v];
+        }
+        let mut fill = starts.clone();
+        let mut neighbours = vec![0u32; starts[vertices]];
+        for &[a, b, c] in indices {
+            for (from, to) in [(a, b), (b, c), (c, a)] {
+                neighbours[fill[from as usize]] = to;
+                fill[from as usize] += 1;
+            }
+        }
+        Self { starts, neighbours }
+    }
+
+    /// The neighbours of vertex `v`.
+    pub fn of(&self, v: usize) -> &[u32] {
+        &self.neighbours[self.starts[v]..self.starts[v + 1]]
+    }
+}
+
+/// One uniform Laplacian step `x += factor · (mean of neighbours − x)`.
+fn laplacian_step(values: &[Vec3], rings: &OneRings, factor: f32) -> Vec<Vec3> {
+    values
+        .par_iter()
+        .enumerate()
+        .map(|(v, &x)| {
+            let ring = rings.of(v);
+            if ring.is_empty() {
+                return x;
+            }
+            let sum = ring.iter().fold(Vec3::ZERO, |s, &n| s + values[n as usize]);
+            x + factor * (sum / ring.len() as f32 - x)
+        })
+        .collect()
+}
+
+/// Applies `iterations` Taubin iterations to positions and normals, in place.
+pub fn taubin(mesh: &mut Mesh, iterations: u32) {
+    if iterations == 0 || mesh.is_empty() {
+        return;
+    }
+    let rings = OneRings::new(mesh.positions.len(), &mesh.indices);
+    for _ in 0..iterations {
+        mesh.positions = laplacian_step(&mesh.positions, &rings, LAMBDA);
+        mesh.positions = laplacian_step(&mesh.positions, &rings, MU);
+        mesh.normals = laplacian_step(&mesh.normals, &rings, LAMBDA);
+        mesh.normals = laplacian_step(&mesh.normals, &rings, MU);
+    }
+    for (n, &p) in mesh.normals.iter_mut().zip(&mesh.positions) {
+        // A normal that cancels out (a spike) keeps some valid unit direction.
+        *n = n
+            .try_normalize()
+            .unwrap_or_else(|| p.try_normalize().unwrap_or(Vec3::Z));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A closed octahedron with one vertex pushed out: smoothing pulls it back in.
+    #[test]
+    fn smoothing_pulls_a_spike_towards_its_neighbours() {
+        let mut positions = vec![
+            Vec3::X,
+            Vec3::NEG_X,
+            Vec3::Y,
+            Vec3::NEG_Y,
+            Vec3::Z * 3.0,
+            Vec3::NEG_Z,
+        ];
+        let indices = vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ];
+        let normals = positions.iter().map(|p| p.normalize()).collect();
+        let mut mesh = Mesh {
+            positions: positions.clone(),
+            normals,
+            indices,
+            speeds: None,
+        };
+        let rings = OneRings::new(6, &mesh.indices);
+        assert_eq!(rings.of(4).len(), 4, "each neighbour listed once");
+        taubin(&mut mesh, 3);
+        positions = mesh.positions;
+        assert!(positions[4].z < 2.5, "spike stayed at {}", positions[4].z);
+        for n in mesh.normals {
+            assert!((n.length() - 1.0).abs() < 1e-5);
+        }
+    }
+}
