@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use super::SurfaceError;
 
 /// Cells per block edge.
-pub const BLOCK: i32 = 16;
+pub const BLOCK: i32 = 32;
 /// Points per axis stored for a block: its `BLOCK + 1` points and one halo point each side.
 pub const SIDE: usize = BLOCK as usize + 3;
 /// Largest grid index magnitude on any axis: keeps `i as f32` exact and block keys in 21 bits.
@@ -216,13 +216,23 @@ impl BlockField {
         }
     }
 
-    /// Adds one particle's terms to the stored points it reaches.
+    /// Adds one particle's terms to the stored points it reaches, row by row along x with
+    /// the x offsets computed once: the inner loop has no branches, so it vectorises.
     fn splat(&mut self, p: Vec3, speed: Option<f32>, lattice: &Lattice) {
         let base = self.base();
         let (lo, hi) = lattice.support(p);
-        let lo = lo.max(base);
-        let hi = hi.min(base + SIDE as i32 - 1);
+        let (lo, hi) = (lo.max(base), hi.min(base + SIDE as i32 - 1));
+        if lo.cmpgt(hi).any() {
+            return;
+        }
         let off = |i: i32, c: f32| (c - lattice.coord(i)) * lattice.inv_radius;
+        let nx = (hi.x - lo.x + 1) as usize;
+        let mut dx2 = [0.0f32; SIDE];
+        for (k, d) in dx2[..nx].iter_mut().enumerate() {
+            let dx = off(lo.x + k as i32, p.x);
+            *d = dx * dx;
+        }
+        let dx2 = &dx2[..nx];
         for z in lo.z..=hi.z {
             let dz = off(z, p.z);
             for y in lo.y..=hi.y {
@@ -231,20 +241,20 @@ impl BlockField {
                 if yz >= 1.0 {
                     continue;
                 }
-                // Only the x-run inside the support, widened by a point for rounding.
-                let s = (1.0 - yz).sqrt() * lattice.radius;
-                let x0 = (((p.x - s) * lattice.inv_cell).floor() as i32 - 1).max(lo.x);
-                let x1 = (((p.x + s) * lattice.inv_cell).ceil() as i32 + 1).min(hi.x);
-                if x0 > x1 {
-                    continue;
+                let row = Self::at(IVec3::new(lo.x, y, z) - base);
+                let values = &mut self.values[row..row + nx];
+                // Same arithmetic as `poly6_term`, so the dense reference agrees bitwise.
+                let term = |d: f32| {
+                    let w = (1.0 - (d + yz)).max(0.0);
+                    w * w * w
+                };
+                for (v, &d) in values.iter_mut().zip(dx2) {
+                    *v += term(d);
                 }
-                let row = Self::at(IVec3::new(x0, y, z) - base);
-                for x in x0..=x1 {
-                    let w = poly6_term(off(x, p.x), dy, dz);
-                    let k = row + (x - x0) as usize;
-                    self.values[k] += w;
-                    if let Some(s) = speed {
-                        self.speed[k] += w * s;
+                if let Some(s) = speed {
+                    let speeds = &mut self.speed[row..row + nx];
+                    for (v, &d) in speeds.iter_mut().zip(dx2) {
+                        *v += term(d) * s;
                     }
                 }
             }

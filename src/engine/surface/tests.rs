@@ -141,12 +141,12 @@ fn top_roughness(mesh: &Mesh, half: f32) -> f32 {
 /// edges, a few isolated droplets and a pair of touching droplets.
 fn awkward_cloud(seed: u64, spacing: f32) -> Vec<Vec3> {
     let cell = spacing / 2.0;
-    let face = 16.0 * cell; // a block boundary on every axis
+    let face = super::field::BLOCK as f32 * cell; // a block boundary on every axis
     let mut positions = ball(Vec3::splat(face) + jitter(seed, cell), 4.0, spacing, 0.3);
     let second = Vec3::new(-face, face, 0.0) + jitter(seed + 1, 2.0 * cell);
     positions.extend(ball(second, 3.3, spacing, 0.45));
     for k in 0..6 {
-        positions.push(jitter(seed * 31 + k, 2.5 * face));
+        positions.push(jitter(seed * 31 + k, 1.2 * face));
     }
     positions.push(Vec3::new(0.0, -face, face));
     positions.push(Vec3::new(1.2 * spacing, -face, face));
