@@ -1,0 +1,49 @@
+//! Writes sample `.glb` files for the glTF validator (`.ci/validate-glb.mjs`) until the CLI's
+//! `mesh` subcommand can make them from presets: an empty mesh, a droplet ball with speeds,
+//! and the 100k-particle dam-break stand-in of `benches/support/dam_break.rs`.
+//!
+//! `cargo run --release --example sample_glbs -- OUT_DIR`
+
+#[path = "../benches/support/dam_break.rs"]
+mod dam_break;
+
+use glam::Vec3;
+use toonwater::engine::export::encode_glb;
+use toonwater::engine::mesh::Mesh;
+use toonwater::engine::surface::{SurfaceParams, extract};
+
+type Failure = Box<dyn std::error::Error>;
+
+fn main() -> Result<(), Failure> {
+    let dir = std::env::args()
+        .nth(1)
+        .ok_or("usage: sample_glbs OUT_DIR")?;
+    let dir = std::path::PathBuf::from(dir);
+    std::fs::create_dir_all(&dir)?;
+    let spacing = 0.025;
+    let params = SurfaceParams::for_spacing(spacing);
+    let ball: Vec<Vec3> = dam_break::dam_break_frame(100_000, spacing)
+        .into_iter()
+        .filter(|p| p.distance(Vec3::new(0.3, 0.3, 0.3)) < 0.2)
+        .collect();
+    let swirl: Vec<Vec3> = ball.iter().map(|p| Vec3::new(-p.y, p.x, 0.5)).collect();
+    let samples = [
+        ("empty.glb", Mesh::default()),
+        ("ball_speeds.glb", extract(&ball, Some(&swirl), &params)?),
+        (
+            "dam_break_100k.glb",
+            extract(&dam_break::dam_break_frame(100_000, spacing), None, &params)?,
+        ),
+    ];
+    for (name, mesh) in samples {
+        let path = dir.join(name);
+        std::fs::write(&path, encode_glb(&mesh)?)?;
+        println!(
+            "{}: {} vertices, {} triangles",
+            path.display(),
+            mesh.vertex_count(),
+            mesh.triangle_count()
+        );
+    }
+    Ok(())
+}
