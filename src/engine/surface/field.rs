@@ -88,7 +88,7 @@ fn block_key(b: IVec3) -> u64 {
     (u64::from(u.z) << 42) | (u64::from(u.y) << 21) | u64::from(u.x)
 }
 
-/// The block coordinates of a key made by [`block_key`].
+/// The block coordinates of a key made by [`key_of`].
 pub fn key_block(key: u64) -> IVec3 {
     let m = (1u64 << 21) - 1;
     IVec3::new(

@@ -3,8 +3,8 @@
 //! Each cube gets its 8-bit case from its corners (inside: field above the iso-level), then
 //! only the edges the case lists are interpolated. A vertex belongs to the block that owns
 //! its edge: the block holding the edge's lower grid point. Edges on a block's upper faces
-//! belong to the neighbour, so the block records them as foreign references that
-//! [`super::stitch`] resolves; every surface vertex exists exactly once in the mesh.
+//! belong to the neighbour, so the block records them as foreign references that the
+//! stitching stage resolves; every surface vertex exists exactly once in the mesh.
 
 use glam::{IVec3, Vec3};
 
