@@ -1,5 +1,6 @@
-//! Surface benchmark: a 100k-particle dam-break-like frame at cell size = spacing / 2,
-//! field + marching cubes + normals (+ smoothing) + glb encoding.
+//! Surface benchmark: 100k-particle dam-break frames (simulated, frame 30, and the
+//! hand-made stand-in) at cell size = spacing / 2, field + marching cubes + normals
+//! (+ smoothing) + glb encoding. Setup simulates 30 frames first (≈15 s).
 //!
 //! `cargo bench --bench surface`. The side-by-side comparison with splashsurf is
 //! `benches/surface_vs_splashsurf.sh`.
@@ -8,33 +9,41 @@
 mod dam_break;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use glam::Vec3;
 use toonwater::engine::export::encode_glb;
 use toonwater::engine::surface::{SurfaceParams, extract};
 
-const SPACING: f32 = 0.025;
+/// Frame of the simulated dam break to mesh: 0.3 s, the front running along the floor.
+const FRAME: u32 = 30;
 
-fn surface(c: &mut Criterion) {
-    let positions = dam_break::dam_break_frame(100_000, SPACING);
-    let mut group = c.benchmark_group("surface_100k_dam_break");
+fn extract_and_encode(c: &mut Criterion, name: &str, positions: &[Vec3], spacing: f32) {
+    let mut group = c.benchmark_group(name);
     group.sample_size(10);
-    for smoothing in [0, SurfaceParams::for_spacing(SPACING).smoothing_iterations] {
+    let defaults = SurfaceParams::for_spacing(spacing);
+    for smoothing in [0, defaults.smoothing_iterations] {
         let params = SurfaceParams {
             smoothing_iterations: smoothing,
-            ..SurfaceParams::for_spacing(SPACING)
+            ..defaults.clone()
         };
         group.bench_function(format!("extract_and_glb_smooth{smoothing}"), |b| {
             b.iter(|| {
-                let mesh = extract(&positions, None, &params).expect("extract");
+                let mesh = extract(positions, None, &params).expect("extract");
                 encode_glb(&mesh).expect("encode").len()
             })
         });
     }
-    let params = SurfaceParams::for_spacing(SPACING);
-    let mesh = extract(&positions, None, &params).expect("extract");
+    let mesh = extract(positions, None, &defaults).expect("extract");
     group.bench_function("glb_only", |b| {
         b.iter(|| encode_glb(&mesh).expect("encode").len())
     });
     group.finish();
+}
+
+fn surface(c: &mut Criterion) {
+    let (positions, spacing) = dam_break::simulated_frame(FRAME);
+    extract_and_encode(c, "surface_dam_break_100k_frame30", &positions, spacing);
+    let stand_in = dam_break::dam_break_frame(100_000, 0.025);
+    extract_and_encode(c, "surface_lattice_stand_in_100k", &stand_in, 0.025);
 }
 
 criterion_group!(benches, surface);

@@ -1,10 +1,11 @@
 //! Times our surface extraction against splashsurf on the same particles, in one run.
 //!
 //! `cargo run --release --example surface_vs_splashsurf -- SPLASHSURF OUT_DIR [RUNS]`
-//! (or `benches/surface_vs_splashsurf.sh`). Writes the 100k-particle dam-break-like frame
-//! of `benches/support/dam_break.rs` as binary f32 `.xyz`, then alternates: ours (field,
-//! marching cubes, normals, glb encoding, file write) and splashsurf 0.14.1 with the same
-//! cube size (`-r` = spacing / 2, `-c=1.0`, `-l=2.0`, `-t=0.6`, output written to PLY).
+//! (or `benches/surface_vs_splashsurf.sh`). For each 100k-particle frame of
+//! `benches/support/dam_break.rs` (simulated frame 30, and the lattice stand-in), writes the
+//! particles as binary f32 `.xyz`, then times ours (field, marching cubes, normals, glb
+//! encoding, file write) and splashsurf 0.14.1 with the same cube size (`-r` = spacing / 2,
+//! `-c=1.0`, `-l=2.0`, `-t=0.6`, output written to PLY), all in this one process.
 //! Prints the median wall time and the triangle count of each.
 
 #[path = "../benches/support/dam_break.rs"]
@@ -17,9 +18,6 @@ use std::time::Instant;
 use toonwater::engine::export::encode_glb;
 use toonwater::engine::surface::{SurfaceParams, extract};
 
-const SPACING: f32 = 0.025;
-const PARTICLES: usize = 100_000;
-
 type Failure = Box<dyn std::error::Error>;
 
 fn main() -> Result<(), Failure> {
@@ -31,8 +29,28 @@ fn main() -> Result<(), Failure> {
     let runs: usize = args.get(3).map_or(Ok(5), |r| r.parse())?;
     let dir = PathBuf::from(dir);
     std::fs::create_dir_all(&dir)?;
-    let positions = dam_break::dam_break_frame(PARTICLES, SPACING);
-    let xyz = dir.join("dam_break_100k.xyz");
+    let (simulated, spacing) = dam_break::simulated_frame(30);
+    compare(
+        "simulated dam break, frame 30",
+        &simulated,
+        spacing,
+        splashsurf,
+        &dir,
+        runs,
+    )?;
+    let stand_in = dam_break::dam_break_frame(100_000, 0.025);
+    compare("lattice stand-in", &stand_in, 0.025, splashsurf, &dir, runs)
+}
+
+fn compare(
+    name: &str,
+    positions: &[glam::Vec3],
+    spacing: f32,
+    splashsurf: &str,
+    dir: &Path,
+    runs: usize,
+) -> Result<(), Failure> {
+    let xyz = dir.join("particles.xyz");
     let bytes: Vec<u8> = positions
         .iter()
         .flat_map(|p| p.to_array())
@@ -40,30 +58,26 @@ fn main() -> Result<(), Failure> {
         .collect();
     std::fs::write(&xyz, bytes)?;
     println!(
-        "{} particles, spacing {SPACING} m, cell {} m, {runs} runs each",
+        "{name}: {} particles, spacing {spacing} m, cell {} m, {runs} runs each",
         positions.len(),
-        SPACING / 2.0
+        spacing / 2.0
     );
-
-    for smoothing in [0, SurfaceParams::for_spacing(SPACING).smoothing_iterations] {
+    let defaults = SurfaceParams::for_spacing(spacing);
+    for smoothing in [0, defaults.smoothing_iterations] {
         let params = SurfaceParams {
             smoothing_iterations: smoothing,
-            ..SurfaceParams::for_spacing(SPACING)
+            ..defaults.clone()
         };
-        let (ours, triangles) = median_of(runs, || {
-            ours_once(&positions, &params, &dir.join("ours.glb"))
-        })?;
-        println!(
-            "toonwater (smoothing {smoothing}): median {:.3} s, {triangles} triangles",
-            ours
-        );
+        let out = dir.join("ours.glb");
+        let (time, triangles) = median_of(runs, || ours_once(positions, &params, &out))?;
+        println!("  toonwater (smoothing {smoothing}): median {time:.3} s, {triangles} triangles");
     }
     for normals in ["off", "on"] {
         let out = dir.join("splashsurf.ply");
-        let (time, triangles) =
-            median_of(runs, || splashsurf_once(splashsurf, &xyz, &out, normals))?;
+        let once = || splashsurf_once(splashsurf, &xyz, spacing, &out, normals);
+        let (time, triangles) = median_of(runs, once)?;
         println!(
-            "splashsurf 0.14.1 (normals {normals}): median {time:.3} s, {triangles} triangles"
+            "  splashsurf 0.14.1 (normals {normals}): median {time:.3} s, {triangles} triangles"
         );
     }
     Ok(())
@@ -95,11 +109,17 @@ fn ours_once(
     Ok(mesh.triangle_count())
 }
 
-fn splashsurf_once(bin: &str, xyz: &Path, out: &Path, normals: &str) -> Result<usize, Failure> {
+fn splashsurf_once(
+    bin: &str,
+    xyz: &Path,
+    spacing: f32,
+    out: &Path,
+    normals: &str,
+) -> Result<usize, Failure> {
     let status = Command::new(bin)
         .arg("reconstruct")
         .arg(xyz)
-        .arg(format!("-r={}", SPACING / 2.0))
+        .arg(format!("-r={}", spacing / 2.0))
         .args(["-l=2.0", "-c=1.0", "-t=0.6", "-q"])
         .arg(format!("--normals={normals}"))
         .arg("-o")

@@ -1,11 +1,29 @@
-//! A deterministic stand-in for a dam-break frame, shared by `benches/surface.rs` and
-//! `examples/surface_vs_splashsurf.rs` (until the simulator lands, a frame made by hand).
+//! The 100k-particle dam-break frames shared by `benches/surface.rs` and
+//! `examples/surface_vs_splashsurf.rs`: a simulated one, and a hand-made stand-in.
 //!
-//! A jittered lattice block standing on the floor at one end of a tank, its front
-//! collapsing into a sloped tongue that runs out along +x, plus a spray of droplets over
-//! the front: the mix of flat water, a curved front and isolated blobs a real frame has.
+//! - [`simulated_frame`]: the engine's `scaled_dam_break(100_000)` scene (muller2003, the
+//!   paper's mass and kernel radius, k = 80) stepped `frames` frames of 10 ms.
+//! - [`dam_break_frame`]: a jittered lattice block standing on the floor at one end of a
+//!   tank, its front collapsing into a sloped tongue along +x, plus a spray of droplets:
+//!   the same mix of flat water, a curved front and isolated blobs, in no time, at any
+//!   spacing (the splashsurf anchor figures use 0.025 m).
+
+#![allow(dead_code)] // each including target uses some of these
 
 use glam::Vec3;
+use toonwater::engine::scene::{Limits, scaled_dam_break};
+use toonwater::engine::sim::Simulation;
+
+/// Positions (m) of the simulated 100k dam break after `frames` frames, and the particle
+/// spacing (m).
+pub fn simulated_frame(frames: u32) -> (Vec<Vec3>, f32) {
+    let scene = scaled_dam_break(100_000);
+    let mut sim = Simulation::from_scene(&scene, &Limits::default()).expect("a valid scene");
+    for _ in 0..frames {
+        sim.step_frame().expect("the dam break steps");
+    }
+    (sim.particles().position.clone(), sim.fluid().spacing)
+}
 
 /// Height of the water column in lattice sites at lattice column `i` along x.
 fn column_height(i: i32) -> i32 {

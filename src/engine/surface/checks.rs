@@ -18,13 +18,20 @@ pub struct EdgeReport {
     pub misoriented: usize,
     /// Triangles that repeat a vertex.
     pub degenerate: usize,
+    /// Vertices whose triangles do not form one fan around them (two sheets touching at a
+    /// point, or a fan with a gap).
+    pub pinched_vertices: usize,
 }
 
 impl EdgeReport {
     /// True when every edge has exactly two triangles, wound consistently, and no
     /// triangle repeats a vertex.
     pub fn is_closed_manifold(&self) -> bool {
-        self.open == 0 && self.overshared == 0 && self.misoriented == 0 && self.degenerate == 0
+        self.open == 0
+            && self.overshared == 0
+            && self.misoriented == 0
+            && self.degenerate == 0
+            && self.pinched_vertices == 0
     }
 }
 
@@ -52,7 +59,42 @@ pub fn edge_report(mesh: &Mesh) -> EdgeReport {
             _ => report.overshared += 1,
         }
     }
+    report.pinched_vertices = pinched_vertices(mesh);
     report
+}
+
+/// Counts vertices whose triangle fan is not a single cycle. Around a manifold vertex `v`,
+/// each triangle `(v, a, b)` links `a` to `b`, and following the links from any start
+/// visits every triangle once before returning.
+fn pinched_vertices(mesh: &Mesh) -> usize {
+    let mut links: Vec<(u32, u32, u32)> = Vec::with_capacity(mesh.indices.len() * 3);
+    for &[a, b, c] in &mesh.indices {
+        links.extend([(a, b, c), (b, c, a), (c, a, b)]);
+    }
+    links.sort_unstable();
+    let mut pinched = 0;
+    for fan in links.chunk_by(|x, y| x.0 == y.0) {
+        // `fan` is sorted by link start, so the next link is a binary search away.
+        let next = |from: u32| {
+            fan.binary_search_by_key(&from, |l| l.1)
+                .ok()
+                .map(|i| fan[i].2)
+        };
+        let starts_unique = fan.windows(2).all(|w| w[0].1 != w[1].1);
+        let mut steps = 0;
+        let mut at = fan[0].2;
+        while at != fan[0].1 && steps <= fan.len() {
+            match next(at) {
+                Some(n) => at = n,
+                None => break,
+            }
+            steps += 1;
+        }
+        if !starts_unique || at != fan[0].1 || steps + 1 != fan.len() {
+            pinched += 1;
+        }
+    }
+    pinched
 }
 
 /// Signed volume enclosed by a closed mesh, m³ (divergence theorem, f64 sums); positive
@@ -111,6 +153,20 @@ mod tests {
         assert_eq!(report.edges, 6);
         assert!((enclosed_volume(&mesh) - 1.0 / 6.0).abs() < 1e-12);
         assert_eq!(components(&mesh), 1);
+    }
+
+    #[test]
+    fn two_tetrahedra_sharing_a_vertex_are_pinched() {
+        let mut mesh = tetrahedron();
+        let shifted: Vec<Vec3> = mesh.positions[1..].iter().map(|p| -*p).collect();
+        mesh.positions.extend(shifted);
+        // A second tetrahedron with vertices 0, 4, 5, 6 (mirrored, so the winding flips).
+        mesh.indices
+            .extend([[0, 4, 5], [0, 6, 4], [0, 5, 6], [4, 6, 5]]);
+        let report = edge_report(&mesh);
+        assert_eq!(report.pinched_vertices, 1, "{report:?}");
+        assert_eq!(report.open + report.overshared + report.misoriented, 0);
+        assert!(!report.is_closed_manifold());
     }
 
     #[test]
