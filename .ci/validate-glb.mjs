@@ -3,14 +3,17 @@
 // Usage: node .ci/validate-glb.mjs FILE.glb...
 // Exits 1 if any file has an error or a warning (infos and hints are printed, not fatal),
 // 2 on bad usage or when the validator package cannot be found. The package is looked up
-// from $GLTF_VALIDATOR_DIR (a folder with node_modules/gltf-validator, e.g. where
-// `npm install gltf-validator` ran), then from the current directory.
+// from $GLTF_VALIDATOR_DIR (a folder with node_modules/gltf-validator), then from this
+// script's folder (`npm ci --prefix .ci` installs the pinned version there), then from the
+// current directory.
 import { createRequire } from 'node:module';
 import { readFile } from 'node:fs/promises';
 import path from 'node:path';
+import { fileURLToPath } from 'node:url';
 
 function loadValidator() {
-  const roots = [process.env.GLTF_VALIDATOR_DIR, process.cwd()].filter(Boolean);
+  const here = path.dirname(fileURLToPath(import.meta.url));
+  const roots = [process.env.GLTF_VALIDATOR_DIR, here, process.cwd()].filter(Boolean);
   for (const root of roots) {
     try {
       return createRequire(path.join(path.resolve(root), 'package.json'))('gltf-validator');

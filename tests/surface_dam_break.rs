@@ -36,7 +36,7 @@ fn a_dam_break_frame_gives_a_closed_mesh() {
         volume / carried
     );
     assert!(
-        volume > 0.5 * carried && volume < 1.5 * carried,
+        volume > 0.8 * carried && volume < 1.2 * carried,
         "{volume} vs {carried}"
     );
     let bytes = encode_glb(&mesh).expect("encode");
