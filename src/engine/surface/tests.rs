@@ -308,3 +308,19 @@ fn limits_and_bad_input_are_errors() {
         ));
     }
 }
+
+/// Two droplets 40 m apart: a dense grid over them would need 10¹⁵ cells; the sparse one
+/// samples only the blocks around each, far under the default limit.
+#[test]
+fn cost_follows_the_fluid_not_the_space_between() {
+    let spacing = 0.02;
+    let mut positions = ball(Vec3::new(-20.0, 0.0, 1.0), 4.0, spacing, 0.0);
+    positions.extend(ball(Vec3::new(20.0, 3.0, -2.0), 4.0, spacing, 0.0));
+    let params = SurfaceParams {
+        max_cells: 16 * (super::field::BLOCK as u64).pow(3),
+        ..SurfaceParams::for_spacing(spacing)
+    };
+    let mesh = extract(&positions, None, &params).expect("16 blocks are enough");
+    assert_closed(&mesh);
+    assert_eq!(components(&mesh), 2);
+}
