@@ -22,6 +22,8 @@ pub fn dense_triangles(positions: &[Vec3], params: &SurfaceParams) -> Vec<[Vec3;
     if positions.is_empty() {
         return Vec::new();
     }
+    let factors = super::spray::volume_factors(positions, &lat, params.min_particle_field);
+    let factor = |j: usize| factors.as_ref().map_or(1.0, |f| f[j]);
     let (mut lo, mut hi) = (IVec3::MAX, IVec3::MIN);
     for &p in positions {
         let (a, b) = lat.support(p);
@@ -41,7 +43,8 @@ pub fn dense_triangles(positions: &[Vec3], params: &SurfaceParams) -> Vec<[Vec3;
                 let off = |i: i32, c: f32| (c - lat.coord(i)) * lat.inv_radius;
                 let sum: f32 = positions
                     .iter()
-                    .map(|p| poly6_term(off(x, p.x), off(y, p.y), off(z, p.z)))
+                    .enumerate()
+                    .map(|(j, p)| poly6_term(off(x, p.x), off(y, p.y), off(z, p.z)) * factor(j))
                     .fold(0.0, |s, w| s + w);
                 values[at(g)] = sum * lat.norm;
             }

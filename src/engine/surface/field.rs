@@ -164,6 +164,17 @@ pub fn bin_particles(positions: &[Vec3], lattice: &Lattice) -> Result<BlockLists
     Ok(lists)
 }
 
+/// The per-particle inputs of the field, all indexed like `positions`.
+#[derive(Clone, Copy, Debug)]
+pub struct Sources<'a> {
+    /// Positions, m.
+    pub positions: &'a [Vec3],
+    /// Speeds, m/s, when the mesh should carry them.
+    pub speeds: Option<&'a [f32]>,
+    /// Volume factors (≥ 1) for sparse particles, when spray boosting is on.
+    pub factors: Option<&'a [f32]>,
+}
+
 /// One block's samples: colour field and, when asked for, the speed-weighted field.
 #[derive(Debug, Default)]
 pub struct BlockField {
@@ -187,26 +198,21 @@ impl BlockField {
         (l.z as usize * SIDE + l.y as usize) * SIDE + l.x as usize
     }
 
-    /// Samples block `block` from the particles that reach it (`members`, ascending).
-    pub fn fill(
-        &mut self,
-        block: IVec3,
-        members: &[u32],
-        positions: &[Vec3],
-        speeds: Option<&[f32]>,
-        lattice: &Lattice,
-    ) {
+    /// Samples block `block` from the particles that reach it (`members`, ascending);
+    /// `factors` scale particles' volumes (see [`super::spray`]).
+    pub fn fill(&mut self, block: IVec3, members: &[u32], particles: Sources, lattice: &Lattice) {
         self.block = block;
         self.values.clear();
         self.values.resize(SIDE * SIDE * SIDE, 0.0);
         self.speed.clear();
-        if speeds.is_some() {
+        if particles.speeds.is_some() {
             self.speed.resize(SIDE * SIDE * SIDE, 0.0);
         }
         for &j in members {
             let j = j as usize;
-            let speed = speeds.map(|s| s[j]);
-            self.splat(positions[j], speed, lattice);
+            let speed = particles.speeds.map(|s| s[j]);
+            let factor = particles.factors.map_or(1.0, |f| f[j]);
+            self.splat(particles.positions[j], factor, speed, lattice);
         }
         for v in &mut self.values {
             *v *= lattice.norm;
@@ -218,7 +224,7 @@ impl BlockField {
 
     /// Adds one particle's terms to the stored points it reaches, row by row along x with
     /// the x offsets computed once: the inner loop has no branches, so it vectorises.
-    fn splat(&mut self, p: Vec3, speed: Option<f32>, lattice: &Lattice) {
+    fn splat(&mut self, p: Vec3, factor: f32, speed: Option<f32>, lattice: &Lattice) {
         let base = self.base();
         let (lo, hi) = lattice.support(p);
         let (lo, hi) = (lo.max(base), hi.min(base + SIDE as i32 - 1));
@@ -243,10 +249,11 @@ impl BlockField {
                 }
                 let row = Self::at(IVec3::new(lo.x, y, z) - base);
                 let values = &mut self.values[row..row + nx];
-                // Same arithmetic as `poly6_term`, so the dense reference agrees bitwise.
+                // Same arithmetic as `poly6_term`, so the dense reference agrees bitwise
+                // (a factor of 1 changes no bit).
                 let term = |d: f32| {
                     let w = (1.0 - (d + yz)).max(0.0);
-                    w * w * w
+                    w * w * w * factor
                 };
                 for (v, &d) in values.iter_mut().zip(dx2) {
                     *v += term(d);
@@ -292,7 +299,12 @@ mod tests {
         }
         let members: Vec<u32> = (0..positions.len() as u32).collect();
         let mut field = BlockField::default();
-        field.fill(IVec3::ZERO, &members, &positions, None, &lattice);
+        let sources = Sources {
+            positions: &positions,
+            speeds: None,
+            factors: None,
+        };
+        field.fill(IVec3::ZERO, &members, sources, &lattice);
         // Stored point local (1,1,1) is grid point (0,0,0), at the lattice's centre.
         let v = field.values[BlockField::at(IVec3::ONE)];
         assert!((v - 1.0).abs() < 0.01, "field {v}");

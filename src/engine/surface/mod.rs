@@ -14,6 +14,7 @@ pub mod lut;
 pub mod marching_cubes;
 pub mod normals;
 pub mod smoothing;
+pub mod spray;
 mod stitch;
 #[cfg(test)]
 mod tests;
@@ -22,7 +23,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::engine::mesh::Mesh;
-use field::{BlockField, Lattice};
+use field::{BlockField, Lattice, Sources};
 
 /// Knobs of the surface extraction. Build with [`SurfaceParams::for_spacing`] and change
 /// what you need; [`SurfaceParams::validate`] says what is out of range.
@@ -40,6 +41,12 @@ pub struct SurfaceParams {
     pub iso_level: f32,
     /// Taubin smoothing iterations on the mesh; 0 turns smoothing off. Default 2.
     pub smoothing_iterations: u32,
+    /// Spray: a particle whose own colour-field value is below this carries more volume,
+    /// enough to reach it, so lone droplets and one-particle sheets mesh instead of
+    /// vanishing (see [`spray`]). Dimensionless, 0 (off) or above `iso_level`, below 1;
+    /// 0.6 keeps bulk water as it is. Costs a particle neighbour search (≈ half the
+    /// extraction's time again at 100k particles). Default 0 (off).
+    pub min_particle_field: f32,
     /// Most grid cells the sparse grid may sample; past it [`extract`] fails with
     /// [`SurfaceError::TooManyCells`]. Default 2²⁷ (≈134 M cells, ≈1 s of work).
     pub max_cells: u64,
@@ -54,6 +61,7 @@ impl SurfaceParams {
             kernel_radius: 2.0 * spacing,
             iso_level: 0.5,
             smoothing_iterations: 2,
+            min_particle_field: 0.0,
             max_cells: 1 << 27,
         }
     }
@@ -77,6 +85,10 @@ impl SurfaceParams {
         }
         if !(self.iso_level.is_finite() && self.iso_level > 0.0 && self.iso_level < 1.0) {
             return bad("iso_level must lie strictly between 0 and 1");
+        }
+        let m = self.min_particle_field;
+        if !(m == 0.0 || (m > self.iso_level && m < 1.0)) {
+            return bad("min_particle_field must be 0 (off) or between iso_level and 1");
         }
         if self.smoothing_iterations > 100 {
             return bad("smoothing_iterations must be at most 100");
@@ -165,6 +177,12 @@ pub fn extract(
         });
     }
     let speeds: Option<Vec<f32>> = velocities.map(|v| v.par_iter().map(|v| v.length()).collect());
+    let factors = spray::volume_factors(positions, &lattice, params.min_particle_field);
+    let sources = Sources {
+        positions,
+        speeds: speeds.as_deref(),
+        factors: factors.as_deref(),
+    };
     let iso = params.iso_level;
     let blocks: Vec<_> = (0..lists.keys.len())
         .into_par_iter()
@@ -172,13 +190,7 @@ pub fn extract(
             || (BlockField::default(), marching_cubes::Scratch::default()),
             |(field, scratch), i| {
                 let block = field::key_block(lists.keys[i]);
-                field.fill(
-                    block,
-                    lists.particles_of(i),
-                    positions,
-                    speeds.as_deref(),
-                    &lattice,
-                );
+                field.fill(block, lists.particles_of(i), sources, &lattice);
                 marching_cubes::triangulate(field, iso, &lattice, field::key_of, scratch)
             },
         )

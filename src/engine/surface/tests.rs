@@ -174,6 +174,8 @@ fn sparse_and_dense_marching_cubes_give_the_same_triangles() {
         let positions = awkward_cloud(seed, spacing);
         let params = SurfaceParams {
             smoothing_iterations: 0,
+            // One seed runs the spray boost through both paths too.
+            min_particle_field: if seed == 2 { 0.6 } else { 0.0 },
             ..SurfaceParams::for_spacing(spacing)
         };
         let mesh = extract(&positions, None, &params).expect("extract");
@@ -323,4 +325,56 @@ fn cost_follows_the_fluid_not_the_space_between() {
     let mesh = extract(&positions, None, &params).expect("16 blocks are enough");
     assert_closed(&mesh);
     assert_eq!(components(&mesh), 2);
+}
+
+#[test]
+fn spray_boost_meshes_lone_droplets_and_leaves_bulk_water_alone() {
+    let spacing = 0.02;
+    let mut positions = ball(Vec3::new(0.1, 0.0, 0.0), 8.0, spacing, 0.0);
+    let lone: Vec<Vec3> = (0..5)
+        .map(|k| Vec3::new(-0.3, 0.1 * k as f32, 0.2))
+        .collect();
+    positions.extend(&lone);
+    // Unsmoothed: Taubin shrinks a blob this small towards its centre.
+    let plain = SurfaceParams {
+        smoothing_iterations: 0,
+        ..SurfaceParams::for_spacing(spacing)
+    };
+    let off = extract(&positions, None, &plain).expect("extract");
+    assert_eq!(
+        components(&off),
+        1,
+        "without the boost lone particles vanish"
+    );
+    for m in [0.6, 0.7] {
+        let params = SurfaceParams {
+            min_particle_field: m,
+            ..plain.clone()
+        };
+        let on = extract(&positions, None, &params).expect("extract");
+        assert_closed(&on);
+        assert_eq!(components(&on), 6, "m {m}: the ball and five droplets");
+        // A droplet's radius: where m (1 − r²/h²)³ = iso.
+        let h = params.kernel_radius;
+        let expected = h * (1.0 - (params.iso_level / m).cbrt()).sqrt();
+        let radii: Vec<f32> = on
+            .positions
+            .iter()
+            .filter_map(|p| lone.iter().map(|q| p.distance(*q)).find(|&d| d < spacing))
+            .collect();
+        let mean = radii.iter().sum::<f32>() / radii.len() as f32;
+        assert!(
+            (mean / expected - 1.0).abs() < 0.1,
+            "m {m}: radius {mean} vs {expected}"
+        );
+        // The ball's surface barely moves: its particles are not sparse (the five
+        // droplets add about 0.1% of the ball's volume).
+        let ball = enclosed_volume(&off);
+        let grown = enclosed_volume(&on) - ball;
+        assert!(
+            grown / ball < 0.02,
+            "m {m}: the mesh grew by {:.4}",
+            grown / ball
+        );
+    }
 }
