@@ -3,8 +3,25 @@
 //! [`extract`] is the entry point. The stages, one file each: [`field`] (which blocks the
 //! particles reach, and the field sampled in a block), [`lut`] (the 256-case tables),
 //! [`marching_cubes`] (one block's triangles), `stitch` (blocks joined into one indexed
-//! mesh), [`normals`], [`smoothing`], and [`checks`] (closedness and volume, for tests and
-//! callers that want to verify a mesh).
+//! mesh), [`normals`], [`smoothing`], [`spray`] (optional volume boost for lone particles),
+//! and [`checks`] (closedness and volume, for tests and callers that want to verify a mesh).
+//!
+//! ```
+//! use glam::Vec3;
+//! use toonwater::engine::export::encode_glb;
+//! use toonwater::engine::surface::{SurfaceParams, checks, extract};
+//!
+//! // A 5×5×5 cube of particles 2 cm apart.
+//! let spacing = 0.02;
+//! let positions: Vec<Vec3> = (0..125)
+//!     .map(|i| Vec3::new((i % 5) as f32, (i / 5 % 5) as f32, (i / 25) as f32) * spacing)
+//!     .collect();
+//! let mesh = extract(&positions, None, &SurfaceParams::for_spacing(spacing))?;
+//! assert!(checks::edge_report(&mesh).is_closed_manifold());
+//! let glb: Vec<u8> = encode_glb(&mesh)?;
+//! assert_eq!(&glb[..4], b"glTF");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod checks;
 #[cfg(test)]
@@ -117,6 +134,9 @@ pub enum SurfaceError {
         /// The largest coordinate magnitude allowed, m.
         limit: f32,
     },
+    /// More particles than u32 indices address.
+    #[error("{0} particles are more than the surface stage indexes")]
+    TooManyParticles(usize),
     /// Velocities were given but not one per particle.
     #[error("{velocities} velocities for {positions} particles")]
     VelocityCount {
@@ -157,6 +177,9 @@ pub fn extract(
     params: &SurfaceParams,
 ) -> Result<Mesh, SurfaceError> {
     params.validate()?;
+    if positions.len() >= u32::MAX as usize {
+        return Err(SurfaceError::TooManyParticles(positions.len()));
+    }
     if let Some(v) = velocities.filter(|v| v.len() != positions.len()) {
         return Err(SurfaceError::VelocityCount {
             positions: positions.len(),
