@@ -39,6 +39,8 @@ pub struct BlockMesh {
 pub struct Scratch {
     inside: Vec<bool>,
     slots: Vec<u32>,
+    /// Slots set in the current block: resetting only these is cheaper than clearing all.
+    touched: Vec<u32>,
 }
 
 impl Default for Scratch {
@@ -46,6 +48,7 @@ impl Default for Scratch {
         Self {
             inside: vec![false; POINTS * POINTS * POINTS],
             slots: vec![UNSET; POINTS * POINTS * POINTS * 3],
+            touched: Vec::new(),
         }
     }
 }
@@ -89,7 +92,9 @@ pub fn triangulate(
     if !classify(field, iso, &mut scratch.inside) {
         return out;
     }
-    scratch.slots.fill(UNSET);
+    for slot in scratch.touched.drain(..) {
+        scratch.slots[slot as usize] = UNSET;
+    }
     let p = POINTS;
     for cz in 0..BLOCK {
         for cy in 0..BLOCK {
@@ -186,6 +191,7 @@ fn vertex(
         FOREIGN | (out.foreign.len() as u32 - 1)
     };
     scratch.slots[slot] = index;
+    scratch.touched.push(slot as u32);
     index
 }
 
