@@ -51,7 +51,7 @@ pub struct SurfaceParams {
     /// Marching-cubes cell size, m. Default: half the particle spacing.
     pub cell_size: f32,
     /// Support radius of the field's poly6 kernel, m. Default: twice the particle spacing
-    /// (about 30 particles in reach); larger is smoother and rounder, and costs ∝ radius³.
+    /// (about 33 particles in reach); larger is smoother and rounder, and costs ∝ radius³.
     pub kernel_radius: f32,
     /// Iso-level of the colour field, dimensionless (1 deep inside the fluid). Default 0.5:
     /// on a flat surface the field is 0.5 where the particles' volume ends.
