@@ -28,7 +28,8 @@ const CHUNK_BIN: u32 = 0x004E_4942;
 /// Why a mesh could not be encoded.
 #[derive(Debug, thiserror::Error)]
 pub enum GlbError {
-    /// Attribute arrays of different lengths, or an index past the vertex count.
+    /// Attribute arrays of different lengths, an index past the vertex count, or a
+    /// non-finite value.
     #[error("inconsistent mesh: {0}")]
     InconsistentMesh(&'static str),
     /// The file would pass glb's 4 GiB limit.
@@ -87,6 +88,15 @@ fn check(mesh: &Mesh) -> Result<(), GlbError> {
     }
     if mesh.speeds.as_ref().is_some_and(|s| s.len() != n) {
         return Err(GlbError::InconsistentMesh("one speed per vertex"));
+    }
+    let finite = mesh
+        .positions
+        .iter()
+        .chain(&mesh.normals)
+        .all(|v| v.is_finite())
+        && mesh.speeds.iter().flatten().all(|s| s.is_finite());
+    if !finite {
+        return Err(GlbError::InconsistentMesh("a NaN or infinite value"));
     }
     if mesh.indices.iter().flatten().any(|&i| i as usize >= n) {
         return Err(GlbError::InconsistentMesh("an index past the last vertex"));

@@ -139,6 +139,9 @@ fn inconsistent_meshes_are_refused() {
     let mut mesh = surface(false);
     mesh.normals.pop();
     assert!(encode_glb(&mesh).is_err());
+    let mut mesh = surface(false);
+    mesh.positions[5].x = f32::NAN;
+    assert!(encode_glb(&mesh).is_err(), "NaN would make min/max null");
 }
 
 #[test]

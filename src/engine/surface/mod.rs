@@ -126,6 +126,12 @@ pub enum SurfaceError {
         /// Index of the particle.
         index: usize,
     },
+    /// A particle velocity is NaN or infinite.
+    #[error("particle {index} has a non-finite velocity")]
+    NonFiniteVelocity {
+        /// Index of the particle.
+        index: usize,
+    },
     /// A particle is too far from the origin for the grid.
     #[error("particle {index} is farther than {limit} m from the origin on some axis")]
     OutOfRange {
@@ -185,6 +191,9 @@ pub fn extract(
             positions: positions.len(),
             velocities: v.len(),
         });
+    }
+    if let Some(index) = velocities.and_then(|v| v.iter().position(|v| !v.is_finite())) {
+        return Err(SurfaceError::NonFiniteVelocity { index });
     }
     let lattice = Lattice::new(
         params.cell_size,
