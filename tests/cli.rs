@@ -102,3 +102,49 @@ fn serve_says_it_is_not_built_yet_and_fails() {
     assert!(!ok);
     assert!(stderr.contains("not built yet"), "{stderr}");
 }
+
+#[test]
+fn mesh_writes_a_glb_that_reads_back_with_the_printed_counts() {
+    let dir = temp_dir("mesh");
+    let out = dir.join("drop.glb");
+    let (ok, stdout, stderr) = toonwater(&[
+        "mesh",
+        "drop",
+        "--frame",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let printed = |row: &str| -> usize {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(row))
+            .unwrap_or_else(|| panic!("no {row} in {stdout}"));
+        line.split_whitespace().last().unwrap().parse().unwrap()
+    };
+    let file =
+        gltf::Gltf::from_slice(&std::fs::read(&out).unwrap()).expect("the gltf crate reads it");
+    let prim = file.meshes().next().unwrap().primitives().next().unwrap();
+    let positions = prim.get(&gltf::Semantic::Positions).unwrap();
+    assert_eq!(positions.count(), printed("vertices"));
+    assert_eq!(prim.indices().unwrap().count(), 3 * printed("triangles"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn mesh_refuses_a_bad_cell_size_clearly() {
+    let dir = temp_dir("meshbad");
+    let out = dir.join("x.glb");
+    let (ok, _, stderr) = toonwater(&[
+        "mesh",
+        "drop",
+        "--cell-size=-1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(stderr.contains("cell_size"), "{stderr}");
+    assert!(!out.exists());
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -1,5 +1,5 @@
 //! The 100k-particle dam-break frames shared by `benches/surface.rs` and
-//! `examples/surface_vs_splashsurf.rs`: a simulated one, and a hand-made stand-in.
+//! `benches/surface_vs_splashsurf.rs`: a simulated one, and a hand-made stand-in.
 //!
 //! - [`simulated_frame`]: the engine's `scaled_dam_break(100_000)` scene (muller2003, the
 //!   paper's mass and kernel radius, k = 80) stepped `frames` frames of 10 ms.

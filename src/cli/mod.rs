@@ -1,5 +1,6 @@
 //! The command line: `serve` (the default) plus offline subcommands for scripted work.
 
+mod mesh;
 mod presets;
 mod simulate;
 
@@ -19,6 +20,8 @@ enum Command {
     Serve,
     /// Simulate a scene offline and print per-frame health and a timing table.
     Simulate(simulate::Args),
+    /// Simulate to a frame and write its marching-cubes surface as binary glTF (.glb).
+    Mesh(mesh::Args),
     /// List the built-in scenes, or print one as JSON to copy and edit.
     Presets(presets::Args),
 }
@@ -33,6 +36,7 @@ pub fn run() -> std::process::ExitCode {
                 .to_string(),
         ),
         Command::Simulate(args) => simulate::run(args),
+        Command::Mesh(args) => mesh::run(args),
         Command::Presets(args) => presets::run(args),
     };
     match result {

@@ -8,7 +8,7 @@
 //! `-c=1.0`, `-l=2.0`, `-t=0.6`, output written to PLY), all in this one process.
 //! Prints the median wall time and the triangle count of each.
 
-#[path = "../benches/support/dam_break.rs"]
+#[path = "support/dam_break.rs"]
 mod dam_break;
 
 use std::path::{Path, PathBuf};
