@@ -9,6 +9,8 @@
 //!     exporter and renderer consume.
 //!   - [`engine::surface`]: particles → sparse colour field → marching cubes → closed mesh.
 //!   - [`engine::export`]: meshes as binary glTF (`.glb`), y-up.
+//!   - [`engine::render`]: the deterministic CPU cartoon renderer (toon bands, outlines,
+//!     ripples, crests, foam) and PNG encoding.
 //! - `server` (arrives with the service issue): sessions, REST and WebSocket over axum.
 //!
 //! The binary (`src/main.rs`) is the CLI: `serve` (the default) plus offline subcommands.

@@ -1,0 +1,247 @@
+//! The cartoon renderer: water mesh, particles and scenery in, an RGB frame out, on the CPU
+//! and byte-identical at any thread count.
+//!
+//! A frame is made in passes: set up triangles ([`setup`]), rasterise them into a G-buffer
+//! ([`raster`]), shade flat toon bands ([`shade`]), paint ripples on calm water
+//! ([`ripples`]), draw outlines ([`outline`]), then crests and foam as outlined blobs
+//! ([`crests`], [`foam`], [`draw`]). Strokes hang on particles by stable id ([`anchor`],
+//! [`hash`]). Call [`render_frame`], then [`encode_png`].
+
+mod anchor;
+pub mod camera;
+mod crests;
+mod draw;
+mod foam;
+mod hash;
+mod outline;
+pub mod png;
+mod raster;
+#[cfg(test)]
+mod reference;
+mod ripples;
+mod scenery;
+mod setup;
+mod shade;
+pub mod style;
+pub mod synthetic;
+#[cfg(test)]
+mod tests;
+
+use glam::Vec3;
+use image::RgbImage;
+use serde::{Deserialize, Serialize};
+
+pub use camera::{Camera, MAX_SIDE, MIN_SIDE, NamedView};
+pub use png::encode_png;
+pub use style::{Palette, Style};
+
+use crate::engine::mesh::Mesh;
+use crate::engine::sim::Particles;
+
+/// Everything that can go wrong making a frame.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// An image side outside `MIN_SIDE..=MAX_SIDE`.
+    #[error("{field} must be between {min} and {max} pixels, got {value}")]
+    ImageSize {
+        /// `"width"` or `"height"`.
+        field: &'static str,
+        /// The requested size, pixels.
+        value: u32,
+        /// Smallest accepted, pixels.
+        min: u32,
+        /// Largest accepted, pixels.
+        max: u32,
+    },
+    /// A camera that cannot make an image.
+    #[error("invalid camera: {0}")]
+    Camera(String),
+    /// A style field out of range, or style JSON that does not parse.
+    #[error("invalid style field {field}: {reason}")]
+    Style {
+        /// The offending field.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A scene the renderer cannot draw.
+    #[error("invalid render scene: {0}")]
+    Scene(String),
+    /// A mesh whose arrays disagree.
+    #[error("invalid mesh: {0}")]
+    Mesh(String),
+    /// Particle arrays of different lengths.
+    #[error("invalid particles: {0}")]
+    Particles(String),
+    /// The PNG encoder failed.
+    #[error("PNG encoding failed: {0}")]
+    Png(String),
+}
+
+/// A solid the water flows around.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObstacleShape {
+    /// An axis-aligned box, corners in metres.
+    Box {
+        /// Lowest corner, metres.
+        min: Vec3,
+        /// Highest corner, metres.
+        max: Vec3,
+    },
+    /// A sphere, metres.
+    Sphere {
+        /// Centre, metres.
+        center: Vec3,
+        /// Radius, metres.
+        radius: f32,
+    },
+}
+
+/// The scenery of a frame: the tank (domain box) and its obstacles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderScene {
+    /// Lowest corner of the tank, metres.
+    pub domain_min: Vec3,
+    /// Highest corner of the tank, metres.
+    pub domain_max: Vec3,
+    /// No lid on the tank.
+    pub open_top: bool,
+    /// Solids inside the tank.
+    pub obstacles: Vec<ObstacleShape>,
+    /// Particle spacing, metres: sets how far under the surface anchors may lie and foam
+    /// blob sizes.
+    pub particle_spacing: f32,
+}
+
+impl RenderScene {
+    /// The domain's largest side, metres: the unit of style lengths in domain units.
+    pub fn extent(&self) -> f32 {
+        (self.domain_max - self.domain_min).max_element()
+    }
+
+    /// Checks the box, spacing and obstacles.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        let size = self.domain_max - self.domain_min;
+        if !(self.domain_min.is_finite() && size.is_finite() && size.min_element() > 0.0) {
+            return Err(RenderError::Scene("domain_max must exceed domain_min on every axis".into()));
+        }
+        if !(self.particle_spacing.is_finite() && self.particle_spacing > 0.0) {
+            return Err(RenderError::Scene("particle_spacing must be positive".into()));
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let ok = match *o {
+                ObstacleShape::Box { min, max } => min.is_finite() && (max - min).min_element() > 0.0,
+                ObstacleShape::Sphere { center, radius } => center.is_finite() && radius > 0.0,
+            };
+            if !ok {
+                return Err(RenderError::Scene(format!("obstacles[{i}] is empty or not finite")));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn validate_inputs(mesh: &Mesh, particles: &Particles, rest_density: f32) -> Result<(), RenderError> {
+    let nv = mesh.positions.len();
+    if mesh.normals.len() != nv {
+        return Err(RenderError::Mesh(format!("{} normals for {nv} positions", mesh.normals.len())));
+    }
+    if let Some(t) = mesh.indices.iter().position(|t| t.iter().any(|&i| i as usize >= nv)) {
+        return Err(RenderError::Mesh(format!("triangle {t} indexes past {nv} vertices")));
+    }
+    let n = particles.position.len();
+    if [particles.velocity.len(), particles.density.len(), particles.id.len()] != [n; 3] {
+        return Err(RenderError::Particles("position, velocity, density and id lengths differ".into()));
+    }
+    if !(rest_density.is_finite() && rest_density > 0.0) {
+        return Err(RenderError::Particles(format!("rest density must be positive, got {rest_density}")));
+    }
+    Ok(())
+}
+
+/// How far under the visible surface an anchor particle or a stroke may lie, in particle
+/// spacings: a surface particle sits about half a spacing to a spacing under the mesh.
+const SURFACE_TOLERANCE: f32 = 1.5;
+
+/// Renders one cartoon frame of `mesh` (the water surface) with its `particles` (anchors for
+/// ripples and crests, and foam), in `scene`, seen by `camera`, drawn in `style`.
+/// `rest_density` is the fluid's rest density, kg/m³ (foam is density relative to it).
+pub fn render_frame(
+    mesh: &Mesh,
+    particles: &Particles,
+    scene: &RenderScene,
+    camera: &Camera,
+    style: &Style,
+    rest_density: f32,
+) -> Result<RgbImage, RenderError> {
+    camera.validate()?;
+    style.validate()?;
+    scene.validate()?;
+    validate_inputs(mesh, particles, rest_density)?;
+    let view = camera.view();
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let extent = scene.extent();
+    let tolerance = SURFACE_TOLERANCE * scene.particle_spacing;
+
+    let scenery = scenery::build(scene);
+    let parts = [
+        setup::Part {
+            positions: &scenery.positions,
+            normals: &scenery.normals,
+            indices: &scenery.indices,
+            objects: &scenery.objects,
+            two_sided: false,
+            water: false,
+        },
+        setup::Part {
+            positions: &mesh.positions,
+            normals: &mesh.normals,
+            indices: &mesh.indices,
+            objects: &[raster::object::WATER],
+            two_sided: true,
+            water: true,
+        },
+    ];
+    let tris = setup::setup(&view, &parts);
+    let g = raster::rasterize(&tris, w, h);
+    let shader = shade::Shader::new(style, extent);
+    let mut colour = shade::shade(&g, &view, &shader);
+
+    let anchors = anchor::surface_anchors(particles, &g, &view, tolerance);
+    let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
+    if style.ripples {
+        ripples::draw_ripples(&mut canvas, &anchors, &view, style, extent, tolerance);
+    }
+    if let Some(p) = outline::OutlineParams::new(style) {
+        outline::draw_outlines(&g, canvas.colour, &shader, &p);
+    }
+    let mut discs = Vec::new();
+    if style.crests {
+        crests::crest_discs(&anchors, &view, style, extent, &mut discs);
+    }
+    if style.foam {
+        foam::foam_discs(particles, &view, style, scene.particle_spacing, rest_density, &mut discs);
+    }
+    if !discs.is_empty() {
+        let line = shader.base(raster::object::WATER) * style.outline_darken;
+        let ring = (0.75 * style.outline_width).max(1.0);
+        let fill = style::rgb(style.palette.foam);
+        let test = draw::DepthTest { tolerance, water_only: false };
+        let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
+        draw::blobs(&mut canvas, &discs, ring, fill, line, test);
+    }
+    Ok(to_image(&colour, camera.width, camera.height))
+}
+
+/// Quantises [0, 1] colours to an 8-bit RGB image.
+fn to_image(colour: &[Vec3], width: u32, height: u32) -> RgbImage {
+    let mut raw = vec![0u8; colour.len() * 3];
+    for (px, c) in raw.chunks_exact_mut(3).zip(colour) {
+        let q = (c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0 + 0.5).as_uvec3();
+        px.copy_from_slice(&[q.x as u8, q.y as u8, q.z as u8]);
+    }
+    // The buffer is exactly width·height·3 bytes by construction.
+    RgbImage::from_raw(width, height, raw).unwrap_or_else(|| RgbImage::new(width, height))
+}

@@ -1,0 +1,167 @@
+//! Outlines: silhouettes at depth discontinuities, creases at normal discontinuities and
+//! contact lines where one object meets another, widened, anti-aliased and drawn in a
+//! darkened version of the object's own colour.
+//!
+//! A pixel is marked when it is the nearer side of a discontinuity, so lines sit on the
+//! object in front and take its colour. The one-pixel mask is widened with a separable max
+//! filter and softened with a separable [1 2 1] tent for anti-aliasing.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::raster::{GBuffer, object};
+use super::shade::Shader;
+use super::style::Style;
+
+/// Relative depth difference under which two objects touch (both sides get the line).
+const CONTACT_DEPTH: f32 = 0.01;
+
+/// Outline settings for one frame.
+pub(crate) struct OutlineParams {
+    /// Max-filter radius, pixels.
+    pub radius: usize,
+    /// Relative second difference of depth that marks a silhouette.
+    pub depth_edge: f32,
+    /// Normal cosine below which a crease is marked.
+    pub crease_cos: f32,
+    /// Outline colour as a fraction of the object's base colour.
+    pub darken: f32,
+}
+
+impl OutlineParams {
+    /// Settings from a style; `None` when outlines are off.
+    pub fn new(style: &Style) -> Option<OutlineParams> {
+        (style.outline_width > 0.0).then(|| OutlineParams {
+            radius: ((style.outline_width - 2.0) * 0.5).round().max(0.0) as usize,
+            depth_edge: style.depth_edge,
+            crease_cos: style.crease_cos,
+            darken: style.outline_darken,
+        })
+    }
+}
+
+/// Whether pixel (x, y) is the near side of a discontinuity.
+fn is_edge(g: &GBuffer, p: &OutlineParams, x: usize, y: usize) -> bool {
+    let (w, h) = (g.width, g.height);
+    let i = y * w + x;
+    let o = g.object[i];
+    if o == object::NONE {
+        return false;
+    }
+    let mut nb = [None; 4];
+    if x > 0 {
+        nb[0] = Some(i - 1);
+    }
+    if x + 1 < w {
+        nb[1] = Some(i + 1);
+    }
+    if y > 0 {
+        nb[2] = Some(i - w);
+    }
+    if y + 1 < h {
+        nb[3] = Some(i + w);
+    }
+    // Contact lines and silhouettes against other objects or the background: the nearer
+    // side is marked, and both sides where the depths nearly agree (a contact), so the line
+    // does not break up where the nearer side alternates.
+    let near = |q: usize| g.inv_w[i] >= g.inv_w[q] * (1.0 - CONTACT_DEPTH);
+    if nb.iter().flatten().any(|&q| g.object[q] != o && near(q)) {
+        return true;
+    }
+    let same = |q: Option<usize>| q.filter(|&q| g.object[q] == o);
+    let d = g.depth(i);
+    // Silhouettes within one object: the depth curves sharply away from this pixel.
+    for (a, b) in [(nb[0], nb[1]), (nb[2], nb[3])] {
+        if let (Some(a), Some(b)) = (same(a), same(b))
+            && g.depth(a) + g.depth(b) - 2.0 * d > p.depth_edge * d
+        {
+            return true;
+        }
+    }
+    // Creases: the normal turns sharply towards the next pixel right or down.
+    let n = g.normal[i].normalize_or_zero();
+    [nb[1], nb[3]]
+        .into_iter()
+        .filter_map(same)
+        .any(|q| n.dot(g.normal[q].normalize_or_zero()) < p.crease_cos)
+}
+
+/// One-pixel edge mask: `strength << 8 | object` per pixel (strength 0 or 255).
+fn edge_mask(g: &GBuffer, p: &OutlineParams) -> Vec<u16> {
+    let mut mask = vec![0u16; g.width * g.height];
+    mask.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
+        for (x, m) in row.iter_mut().enumerate() {
+            if is_edge(g, p, x, y) {
+                *m = 0xff00 | u16::from(g.object[y * g.width + x]);
+            }
+        }
+    });
+    mask
+}
+
+/// Separable max filter of `radius` over packed mask values (ties keep the higher id).
+fn dilate(mask: Vec<u16>, w: usize, h: usize, radius: usize) -> Vec<u16> {
+    if radius == 0 {
+        return mask;
+    }
+    let mut tmp = vec![0u16; w * h];
+    tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let src = &mask[y * w..(y + 1) * w];
+        for (x, t) in row.iter_mut().enumerate() {
+            let (a, b) = (x.saturating_sub(radius), (x + radius).min(w - 1));
+            *t = src[a..=b].iter().copied().max().unwrap_or(0);
+        }
+    });
+    let mut out = vec![0u16; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let (a, b) = (y.saturating_sub(radius), (y + radius).min(h - 1));
+        for (x, o) in row.iter_mut().enumerate() {
+            *o = (a..=b).map(|yy| tmp[yy * w + x]).max().unwrap_or(0);
+        }
+    });
+    out
+}
+
+/// Separable [1 2 1] tent of the mask strengths, scaled so a 1-pixel line peaks at 1.
+fn soften(mask: &[u16], w: usize, h: usize) -> Vec<f32> {
+    let s = |v: u16| f32::from(v >> 8);
+    let mut tmp = vec![0f32; w * h];
+    tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let m = &mask[y * w..(y + 1) * w];
+        for (x, t) in row.iter_mut().enumerate() {
+            let l = s(m[x.saturating_sub(1)]);
+            let r = s(m[(x + 1).min(w - 1)]);
+            *t = l + 2.0 * s(m[x]) + r;
+        }
+    });
+    let mut out = vec![0f32; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let (u, d) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        for (x, o) in row.iter_mut().enumerate() {
+            let v = tmp[u * w + x] + 2.0 * tmp[y * w + x] + tmp[d * w + x];
+            // A lone line sums to 255·4 at its centre: that is full coverage.
+            *o = (v / (255.0 * 4.0)).min(1.0);
+        }
+    });
+    out
+}
+
+/// Darkens outline pixels of `colour` in place.
+pub(crate) fn draw_outlines(g: &GBuffer, colour: &mut [Vec3], shader: &Shader, p: &OutlineParams) {
+    let (w, h) = (g.width, g.height);
+    let mask = dilate(edge_mask(g, p), w, h, p.radius);
+    let cover = soften(&mask, w, h);
+    // The line colour comes from the nearest marked pixel's object; the tent spreads
+    // coverage one pixel past the mask, so look one pixel around for it.
+    let mask = dilate(mask, w, h, 1);
+    let line: Vec<Vec3> = (0..=255u8).map(|o| shader.base(o) * p.darken).collect();
+    colour.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, c) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            let k = cover[i];
+            if k > 0.0 {
+                *c = c.lerp(line[usize::from(mask[i] as u8)], k);
+            }
+        }
+    });
+}

@@ -1,0 +1,227 @@
+//! The rasteriser: fixed-point edge functions with a top-left fill rule, a z-buffer on
+//! 1/depth, perspective-correct normals, parallel over bands of rows.
+//!
+//! Triangles are binned to bands of [`BAND_ROWS`] rows in submission order and each band is
+//! drawn by one task, so a pixel always sees the same triangles in the same order whatever
+//! the thread count: the image is byte-identical on 1 or 64 threads.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::setup::{RTri, SUB_BITS, signed_area};
+
+/// Rows per band (one parallel task each).
+pub const BAND_ROWS: usize = 16;
+
+/// Object ids written to the G-buffer.
+pub mod object {
+    /// Nothing drawn: background.
+    pub const NONE: u8 = 0;
+    /// The water surface.
+    pub const WATER: u8 = 1;
+    /// The tank floor.
+    pub const FLOOR: u8 = 2;
+    /// First tank wall (walls and ceiling use 3..=7).
+    pub const WALL: u8 = 3;
+    /// First obstacle (obstacles use 8..=255).
+    pub const OBSTACLE: u8 = 8;
+}
+
+/// Per-pixel results of rasterisation, row-major, y down.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GBuffer {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+    /// 1 / view depth of the nearest surface, 1/metres; 0 where nothing was drawn.
+    pub inv_w: Vec<f32>,
+    /// Interpolated (unnormalised) normal of the nearest surface.
+    pub normal: Vec<Vec3>,
+    /// Object id of the nearest surface (see [`object`]).
+    pub object: Vec<u8>,
+    /// 1 / view depth of the farthest water surface, 1/metres; +∞ where there is no water.
+    pub water_back: Vec<f32>,
+}
+
+impl GBuffer {
+    /// An empty buffer: background everywhere.
+    pub fn new(width: usize, height: usize) -> GBuffer {
+        let n = width * height;
+        GBuffer {
+            width,
+            height,
+            inv_w: vec![0.0; n],
+            normal: vec![Vec3::ZERO; n],
+            object: vec![object::NONE; n],
+            water_back: vec![f32::INFINITY; n],
+        }
+    }
+
+    /// View depth at pixel `i`, metres (+∞ for background).
+    pub fn depth(&self, i: usize) -> f32 {
+        1.0 / self.inv_w[i]
+    }
+}
+
+/// Mutable views of one band of a [`GBuffer`].
+pub(crate) struct Band<'a> {
+    pub row0: usize,
+    pub width: usize,
+    pub inv_w: &'a mut [f32],
+    pub normal: &'a mut [Vec3],
+    pub object: &'a mut [u8],
+    pub water_back: &'a mut [f32],
+}
+
+/// Edge-function constants of one triangle.
+pub(crate) struct Edges {
+    /// Per edge (v0→v1, v1→v2, v2→v0): (dx, dy, ax, ay, bias), fixed point.
+    e: [(i64, i64, i64, i64, i64); 3],
+    /// 1 / (twice the area).
+    pub inv_area: f32,
+}
+
+impl Edges {
+    pub fn new(t: &RTri) -> Edges {
+        let e = [(0, 1), (1, 2), (2, 0)].map(|(a, b)| {
+            let (a, b) = (t.v[a], t.v[b]);
+            let dx = b.x as i64 - a.x as i64;
+            let dy = b.y as i64 - a.y as i64;
+            // Top-left rule for positive area on a y-down screen: a top edge is horizontal
+            // going right, a left edge goes up. Pixels exactly on other edges are left out,
+            // so a pixel on a shared edge belongs to exactly one triangle.
+            let top_left = (dy == 0 && dx > 0) || dy < 0;
+            (dx, dy, a.x as i64, a.y as i64, if top_left { 0 } else { -1 })
+        });
+        Edges {
+            e,
+            inv_area: 1.0 / signed_area(&t.v) as f32,
+        }
+    }
+
+    /// Edge values (v0→v1, v1→v2, v2→v0) at a fixed-point sample, plus their biases.
+    pub fn at(&self, px: i64, py: i64) -> [i64; 3] {
+        self.e.map(|(dx, dy, ax, ay, _)| dx * (py - ay) - dy * (px - ax))
+    }
+
+    /// The top-left biases (0 or −1) of the three edges.
+    pub fn bias(&self) -> [i64; 3] {
+        self.e.map(|e| e.4)
+    }
+
+    /// Change of each edge value for one pixel step right.
+    fn step_x(&self) -> [i64; 3] {
+        self.e.map(|(_, dy, ..)| -dy << SUB_BITS)
+    }
+
+    /// Change of each edge value for one pixel step down.
+    fn step_y(&self) -> [i64; 3] {
+        self.e.map(|(dx, ..)| dx << SUB_BITS)
+    }
+}
+
+/// Fixed-point coordinate of the centre of pixel `p`.
+pub(crate) fn centre(p: usize) -> i64 {
+    ((p as i64) << SUB_BITS) + (1 << (SUB_BITS - 1))
+}
+
+/// 1/depth and the unnormalised perspective-correct normal at edge values `e`.
+#[inline]
+pub(crate) fn fragment(t: &RTri, e: [i64; 3], inv_area: f32) -> (f32, Vec3) {
+    // The edge opposite a vertex weighs it: v0 ← e[1], v1 ← e[2], v2 ← e[0].
+    let a0 = e[1] as f32 * inv_area * t.v[0].inv_w;
+    let a1 = e[2] as f32 * inv_area * t.v[1].inv_w;
+    let a2 = e[0] as f32 * inv_area * t.v[2].inv_w;
+    // Normals interpolate as n/w, linear in screen space; the scale is dropped later.
+    (a0 + a1 + a2, t.v[0].n * a0 + t.v[1].n * a1 + t.v[2].n * a2)
+}
+
+impl Band<'_> {
+    /// Writes one fragment at band-local index `i` through the depth test.
+    #[inline]
+    pub fn write(&mut self, t: &RTri, inv_w: f32, n: Vec3, i: usize) {
+        if t.water && inv_w < self.water_back[i] {
+            self.water_back[i] = inv_w;
+        }
+        // Strictly nearer wins, so on a tie the earlier triangle stays: order decides, and
+        // the order is the submission order in every band.
+        if inv_w > self.inv_w[i] {
+            self.inv_w[i] = inv_w;
+            self.normal[i] = n;
+            self.object[i] = t.object;
+        }
+    }
+}
+
+fn raster_band(tris: &[RTri], ids: &[u32], mut band: Band<'_>) {
+    let rows = band.inv_w.len() / band.width;
+    let (r0, r1) = (band.row0, band.row0 + rows - 1);
+    for &id in ids {
+        let t = &tris[id as usize];
+        let edges = Edges::new(t);
+        let (bias, sx, sy) = (edges.bias(), edges.step_x(), edges.step_y());
+        let (ys, ye) = ((t.y0 as usize).max(r0), (t.y1 as usize).min(r1));
+        let mut row = edges.at(centre(t.x0 as usize), centre(ys));
+        for y in ys..=ye {
+            let mut e = row;
+            let base = (y - r0) * band.width;
+            for x in t.x0 as usize..=t.x1 as usize {
+                if (e[0] + bias[0]) | (e[1] + bias[1]) | (e[2] + bias[2]) >= 0 {
+                    let (iw, n) = fragment(t, e, edges.inv_area);
+                    band.write(t, iw, n, base + x);
+                }
+                e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
+            }
+            row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
+        }
+    }
+}
+
+/// Triangle ids per band, each list in submission order.
+fn bin(tris: &[RTri], bands: usize) -> (Vec<u32>, Vec<usize>) {
+    let mut start = vec![0usize; bands + 1];
+    for t in tris {
+        for b in t.y0 as usize / BAND_ROWS..=t.y1 as usize / BAND_ROWS {
+            start[b + 1] += 1;
+        }
+    }
+    for b in 0..bands {
+        start[b + 1] += start[b];
+    }
+    let mut fill = start.clone();
+    let mut ids = vec![0u32; start[bands]];
+    for (i, t) in tris.iter().enumerate() {
+        for b in t.y0 as usize / BAND_ROWS..=t.y1 as usize / BAND_ROWS {
+            ids[fill[b]] = i as u32;
+            fill[b] += 1;
+        }
+    }
+    (ids, start)
+}
+
+/// Rasterises set-up triangles into a fresh G-buffer.
+pub fn rasterize(tris: &[RTri], width: usize, height: usize) -> GBuffer {
+    let mut g = GBuffer::new(width, height);
+    let bands = height.div_ceil(BAND_ROWS);
+    let (ids, start) = bin(tris, bands);
+    let n = BAND_ROWS * width;
+    g.inv_w
+        .par_chunks_mut(n)
+        .zip(g.normal.par_chunks_mut(n))
+        .zip(g.object.par_chunks_mut(n))
+        .zip(g.water_back.par_chunks_mut(n))
+        .enumerate()
+        .for_each(|(b, (((inv_w, normal), object), water_back))| {
+            let band = Band {
+                row0: b * BAND_ROWS,
+                width,
+                inv_w,
+                normal,
+                object,
+                water_back,
+            };
+            raster_band(tris, &ids[start[b]..start[b + 1]], band);
+        });
+    g
+}

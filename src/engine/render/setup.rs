@@ -1,0 +1,217 @@
+//! Triangle setup: project vertices, clip against the near plane and a guard band, cull
+//! back faces, and snap to fixed-point screen coordinates.
+//!
+//! Snapping to 1/256 pixel happens once per vertex, here, so every band and every thread
+//! sees exactly the same integer triangle and the edge tests agree bit for bit.
+
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
+
+use super::camera::View;
+
+/// Sub-pixel bits of the fixed-point screen coordinates.
+pub const SUB_BITS: u32 = 8;
+/// Guard band: vertices further than this from the image (pixels) are clipped, which keeps
+/// every edge-function product inside an i64.
+const GUARD_PX: f32 = 65536.0;
+/// Triangles set up per parallel task.
+const CHUNK: usize = 4096;
+
+/// A projected vertex ready for rasterisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RVert {
+    /// Screen x, 1/256 pixels, y down.
+    pub x: i32,
+    /// Screen y, 1/256 pixels, y down.
+    pub y: i32,
+    /// 1 / view depth, 1/metres.
+    pub inv_w: f32,
+    /// Vertex normal (facing the camera for two-sided back faces).
+    pub n: Vec3,
+}
+
+/// A screen triangle with positive signed area and its pixel bounding box (inclusive).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RTri {
+    /// Vertices, ordered so the edge functions are non-negative inside.
+    pub v: [RVert; 3],
+    /// First pixel column.
+    pub x0: u16,
+    /// Last pixel column.
+    pub x1: u16,
+    /// First pixel row.
+    pub y0: u16,
+    /// Last pixel row.
+    pub y1: u16,
+    /// Object id written to the G-buffer (see `super::raster::object`).
+    pub object: u8,
+    /// Whether this is water (water also records its farthest surface for thickness).
+    pub water: bool,
+}
+
+/// A triangle list to draw: borrowed mesh arrays plus how to draw them.
+pub struct Part<'a> {
+    /// Vertex positions, metres.
+    pub positions: &'a [Vec3],
+    /// Unit vertex normals.
+    pub normals: &'a [Vec3],
+    /// Triangles, counter-clockwise seen from the front.
+    pub indices: &'a [[u32; 3]],
+    /// Object id per triangle, or one for all when it has a single entry.
+    pub objects: &'a [u8],
+    /// Draw back faces too (water); otherwise they are culled (walls seen from inside).
+    pub two_sided: bool,
+    /// Whether this part is water.
+    pub water: bool,
+}
+
+/// A clip-space vertex with its normal, for clipping.
+#[derive(Clone, Copy)]
+struct CVert {
+    c: Vec4,
+    n: Vec3,
+}
+
+/// Sets up every part's triangles, in part then triangle order.
+pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<RTri> {
+    let mut out = Vec::new();
+    for part in parts {
+        let clip: Vec<Vec4> = part.positions.par_iter().map(|&p| view.clip(p)).collect();
+        let chunks: Vec<Vec<RTri>> = part
+            .indices
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(k, tris)| {
+                let mut local = Vec::with_capacity(tris.len());
+                for (j, t) in tris.iter().enumerate() {
+                    let object = part.objects[if part.objects.len() == 1 { 0 } else { k * CHUNK + j }];
+                    let cv = t.map(|i| CVert {
+                        c: clip[i as usize],
+                        n: part.normals[i as usize],
+                    });
+                    setup_triangle(view, cv, object, part, &mut local);
+                }
+                local
+            })
+            .collect();
+        for c in chunks {
+            out.extend(c);
+        }
+    }
+    out
+}
+
+fn inside_guard(view: &View, c: Vec4) -> bool {
+    let gx = GUARD_PX / (view.width * 0.5);
+    let gy = GUARD_PX / (view.height * 0.5);
+    c.w > view.near && c.x.abs() <= gx * c.w && c.y.abs() <= gy * c.w && c.is_finite()
+}
+
+fn setup_triangle(view: &View, cv: [CVert; 3], object: u8, part: &Part<'_>, out: &mut Vec<RTri>) {
+    if cv.iter().all(|v| inside_guard(view, v.c)) {
+        emit(view, cv, object, part, out);
+        return;
+    }
+    if cv.iter().any(|v| !v.c.is_finite()) {
+        return;
+    }
+    let poly = clip_polygon(view, &cv);
+    for i in 1..poly.len().saturating_sub(1) {
+        emit(view, [poly[0], poly[i], poly[i + 1]], object, part, out);
+    }
+}
+
+/// Sutherland–Hodgman against the near plane and the four guard planes.
+fn clip_polygon(view: &View, tri: &[CVert; 3]) -> Vec<CVert> {
+    let gx = GUARD_PX / (view.width * 0.5);
+    let gy = GUARD_PX / (view.height * 0.5);
+    let planes = [
+        (Vec4::new(0.0, 0.0, 0.0, 1.0), -view.near * 1.0001),
+        (Vec4::new(-1.0, 0.0, 0.0, gx), 0.0),
+        (Vec4::new(1.0, 0.0, 0.0, gx), 0.0),
+        (Vec4::new(0.0, -1.0, 0.0, gy), 0.0),
+        (Vec4::new(0.0, 1.0, 0.0, gy), 0.0),
+    ];
+    let mut poly: Vec<CVert> = tri.to_vec();
+    for (a, b) in planes {
+        let mut next = Vec::with_capacity(poly.len() + 2);
+        for i in 0..poly.len() {
+            let p = poly[i];
+            let q = poly[(i + 1) % poly.len()];
+            let dp = a.dot(p.c) + b;
+            let dq = a.dot(q.c) + b;
+            if dp >= 0.0 {
+                next.push(p);
+            }
+            if (dp >= 0.0) != (dq >= 0.0) {
+                let t = dp / (dp - dq);
+                next.push(CVert {
+                    c: p.c + (q.c - p.c) * t,
+                    n: p.n + (q.n - p.n) * t,
+                });
+            }
+        }
+        poly = next;
+        if poly.len() < 3 {
+            return Vec::new();
+        }
+    }
+    poly
+}
+
+fn snap(view: &View, v: CVert, flip: bool) -> RVert {
+    let s = view.clip_to_screen(v.c);
+    let scale = (1u32 << SUB_BITS) as f32;
+    RVert {
+        x: (s.x * scale).round() as i32,
+        y: (s.y * scale).round() as i32,
+        inv_w: 1.0 / v.c.w,
+        n: if flip { -v.n } else { v.n },
+    }
+}
+
+fn emit(view: &View, cv: [CVert; 3], object: u8, part: &Part<'_>, out: &mut Vec<RTri>) {
+    let mut v = cv.map(|c| snap(view, c, false));
+    let area = signed_area(&v);
+    // Counter-clockwise from the front becomes negative area once y points down.
+    let front = area < 0;
+    if area == 0 || (!front && !part.two_sided) {
+        return;
+    }
+    if front {
+        v.swap(1, 2);
+    } else {
+        for r in &mut v {
+            r.n = -r.n;
+        }
+    }
+    let one = 1i32 << SUB_BITS;
+    let half = one / 2;
+    // Pixel (px, py) has its centre at px*256 + 128; the box holds every centre that can
+    // be inside.
+    let lo = |a: i32| (a - half + one - 1).div_euclid(one);
+    let hi = |a: i32| (a - half).div_euclid(one);
+    let x0 = lo(v.iter().map(|r| r.x).min().unwrap_or(0)).max(0);
+    let y0 = lo(v.iter().map(|r| r.y).min().unwrap_or(0)).max(0);
+    let x1 = hi(v.iter().map(|r| r.x).max().unwrap_or(-1)).min(view.width as i32 - 1);
+    let y1 = hi(v.iter().map(|r| r.y).max().unwrap_or(-1)).min(view.height as i32 - 1);
+    if x0 > x1 || y0 > y1 {
+        return;
+    }
+    out.push(RTri {
+        v,
+        x0: x0 as u16,
+        x1: x1 as u16,
+        y0: y0 as u16,
+        y1: y1 as u16,
+        object,
+        water: part.water,
+    });
+}
+
+/// Twice the signed area in fixed point; positive when the edge functions are positive
+/// inside (clockwise on a y-down screen).
+pub fn signed_area(v: &[RVert; 3]) -> i64 {
+    let (ax, ay) = (v[0].x as i64, v[0].y as i64);
+    (v[1].x as i64 - ax) * (v[2].y as i64 - ay) - (v[1].y as i64 - ay) * (v[2].x as i64 - ax)
+}
