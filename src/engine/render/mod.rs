@@ -176,6 +176,19 @@ pub fn render_frame(
     style: &Style,
     rest_density: f32,
 ) -> Result<RgbImage, RenderError> {
+    let (colour, _) = render_passes(mesh, particles, scene, camera, style, rest_density)?;
+    Ok(to_image(&colour, camera.width, camera.height))
+}
+
+/// All passes of [`render_frame`]; also returns the G-buffer (tests look at it).
+fn render_passes(
+    mesh: &Mesh,
+    particles: &Particles,
+    scene: &RenderScene,
+    camera: &Camera,
+    style: &Style,
+    rest_density: f32,
+) -> Result<(Vec<glam::Vec3>, raster::GBuffer), RenderError> {
     camera.validate()?;
     style.validate()?;
     scene.validate()?;
@@ -232,7 +245,7 @@ pub fn render_frame(
         let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
         draw::blobs(&mut canvas, &discs, ring, fill, line, test);
     }
-    Ok(to_image(&colour, camera.width, camera.height))
+    Ok((colour, g))
 }
 
 /// Quantises [0, 1] colours to an 8-bit RGB image.

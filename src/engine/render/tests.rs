@@ -1,14 +1,182 @@
 //! End-to-end renderer tests on synthetic frames: determinism, coherence, strokes that
-//! follow the flow, golden images, and the preview writer.
+//! follow the flow and hide behind things, golden images, and the preview writer.
 
+use glam::{Vec2, Vec3};
 use image::RgbImage;
 
 use super::synthetic::{self, REST_DENSITY, SyntheticFrame};
 use super::*;
+use crate::engine::sim::Particles;
+
+fn camera(f: &SyntheticFrame, view: NamedView, w: u32, h: u32) -> Camera {
+    Camera::named(view, f.scene.domain_min, f.scene.domain_max, w, h)
+}
 
 fn render(f: &SyntheticFrame, view: NamedView, w: u32, h: u32, style: &Style) -> RgbImage {
-    let camera = Camera::named(view, f.scene.domain_min, f.scene.domain_max, w, h);
-    render_frame(&f.mesh, &f.particles, &f.scene, &camera, style, REST_DENSITY).expect("renders")
+    let cam = camera(f, view, w, h);
+    render_frame(&f.mesh, &f.particles, &f.scene, &cam, style, REST_DENSITY).expect("renders")
+}
+
+fn in_pool<T: Send>(threads: usize, job: impl FnOnce() -> T + Send) -> T {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
+    pool.expect("thread pool").install(job)
+}
+
+/// Pixels whose largest channel difference exceeds `threshold`.
+fn differing(a: &RgbImage, b: &RgbImage, threshold: u8) -> Vec<(u32, u32)> {
+    a.enumerate_pixels()
+        .filter(|&(x, y, p)| {
+            let q = b.get_pixel(x, y);
+            (0..3).any(|c| p[c].abs_diff(q[c]) > threshold)
+        })
+        .map(|(x, y, _)| (x, y))
+        .collect()
+}
+
+fn centroid(px: &[(u32, u32)]) -> Vec2 {
+    let sum = px.iter().fold(Vec2::ZERO, |s, &(x, y)| s + Vec2::new(x as f32, y as f32));
+    sum / px.len().max(1) as f32
+}
+
+#[test]
+fn png_is_byte_identical_at_1_and_2_threads_and_across_runs() {
+    let f = synthetic::dam_break(120, 0.45);
+    let style = Style::default();
+    let png = |threads| {
+        in_pool(threads, || encode_png(&render(&f, NamedView::ThreeQuarter, 320, 180, &style)))
+            .expect("png")
+    };
+    let one = png(1);
+    assert!(one == png(2), "1 and 2 threads differ");
+    assert!(one == png(2), "two runs on 2 threads differ");
+    assert!(one == png(1), "two runs on 1 thread differ");
+}
+
+#[test]
+fn image_sizes_outside_16_to_4096_are_refused_naming_the_field() {
+    let f = synthetic::calm_tank(8, 0.0);
+    let style = Style::default();
+    for (w, h, field) in [(15, 64, "width"), (64, 4097, "height"), (5000, 64, "width")] {
+        let cam = camera(&f, NamedView::Front, w, h);
+        let err = render_frame(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY)
+            .expect_err("size refused");
+        assert!(matches!(err, RenderError::ImageSize { .. }), "{err}");
+        assert!(err.to_string().contains(field), "{err}");
+    }
+}
+
+#[test]
+fn inconsistent_mesh_and_particles_are_refused() {
+    let mut f = synthetic::calm_tank(8, 0.0);
+    let cam = camera(&f, NamedView::Front, 64, 64);
+    let style = Style::default();
+    f.particles.id.pop();
+    let err = render_frame(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY);
+    assert!(matches!(err, Err(RenderError::Particles(_))));
+    f.particles = Particles::default();
+    f.mesh.indices.push([0, 1, u32::MAX]);
+    let err = render_frame(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY);
+    assert!(matches!(err, Err(RenderError::Mesh(_))));
+}
+
+#[test]
+fn resting_tank_frames_1_60_s_apart_differ_in_under_half_a_percent_of_pixels() {
+    let style = Style::default();
+    let dt = 1.0 / 60.0;
+    let a = synthetic::calm_tank(160, 0.0);
+    // The next frame: the swell advanced a little, every particle moved by v·dt.
+    let mut b = synthetic::calm_tank(160, 0.5 * dt);
+    for (p, v) in b.particles.position.iter_mut().zip(&b.particles.velocity) {
+        *p += *v * dt;
+    }
+    let (ia, ib) = (render(&a, NamedView::Front, 640, 360, &style), render(&b, NamedView::Front, 640, 360, &style));
+    let ripple_pixels = differing(&ia, &render(&a, NamedView::Front, 640, 360, &Style { ripples: false, ..style.clone() }), 8);
+    assert!(ripple_pixels.len() > 2000, "the tank must show ripples: {}", ripple_pixels.len());
+    // "Differ" means visibly: a channel by more than 10% (anti-aliased edges of strokes
+    // moving by a fraction of a pixel change by less).
+    let changed = differing(&ia, &ib, 25).len() as f32 / (640.0 * 360.0);
+    eprintln!("resting tank: {:.3}% of pixels changed", changed * 100.0);
+    assert!(changed < 0.005, "{:.3}% of pixels changed", changed * 100.0);
+}
+
+/// A calm tank with one particle at `at`, moving at `velocity`.
+fn one_anchor(at: Vec3, velocity: Vec3) -> SyntheticFrame {
+    let mut f = synthetic::calm_tank(120, 0.0);
+    f.particles = Particles {
+        position: vec![at],
+        velocity: vec![velocity],
+        density: vec![REST_DENSITY],
+        id: vec![7],
+    };
+    f
+}
+
+/// Screen displacement of the stroke on one anchor moved by `step`, and of its projection.
+fn stroke_shift(style: &Style, at: Vec3, velocity: Vec3, step: Vec3) -> (Vec2, Vec2) {
+    let bare = {
+        let mut f = one_anchor(at, velocity);
+        f.particles = Particles::default();
+        render(&f, NamedView::Top, 400, 240, style)
+    };
+    let a = render(&one_anchor(at, velocity), NamedView::Top, 400, 240, style);
+    let b = render(&one_anchor(at + step, velocity), NamedView::Top, 400, 240, style);
+    let (da, db) = (differing(&bare, &a, 8), differing(&bare, &b, 8));
+    assert!(da.len() > 20 && db.len() > 20, "no stroke drawn: {} {}", da.len(), db.len());
+    let view = camera(&one_anchor(at, velocity), NamedView::Top, 400, 240).view();
+    let (pa, _) = view.project(at).expect("visible");
+    let (pb, _) = view.project(at + step).expect("visible");
+    (centroid(&db) - centroid(&da), pb - pa)
+}
+
+#[test]
+fn strokes_follow_their_anchor_particles() {
+    let at = Vec3::new(0.45, 0.22, 0.21);
+    let step = Vec3::new(0.06, -0.04, 0.0);
+    let ripples = Style { ripple_density: 1.0, crests: false, foam: false, ..Style::default() };
+    let (moved, expected) = stroke_shift(&ripples, at, Vec3::ZERO, step);
+    assert!((moved - expected).length() < 1.5, "ripple moved {moved}, anchor {expected}");
+    let crests = Style { crest_density: 1.0, ripples: false, foam: false, ..Style::default() };
+    let (moved, expected) = stroke_shift(&crests, at, Vec3::new(2.0, 0.0, 0.5), step);
+    assert!((moved - expected).length() < 1.5, "crest moved {moved}, anchor {expected}");
+}
+
+#[test]
+fn strokes_are_hidden_behind_nearer_surfaces() {
+    let style = Style { ripple_density: 1.0, crest_density: 1.0, foam: false, ..Style::default() };
+    let at = Vec3::new(0.45, 0.22, 0.21);
+    let mut f = one_anchor(at, Vec3::new(2.0, 0.0, 0.0));
+    // A sphere floating beside the anchor hides one end of its strokes from the top.
+    f.scene.obstacles.push(ObstacleShape::Sphere { center: at + Vec3::new(0.035, 0.0, 0.05), radius: 0.02 });
+    let cam = camera(&f, NamedView::Top, 400, 240);
+    let frame = |f: &SyntheticFrame| render_passes(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY).expect("renders");
+    let (with, g) = frame(&f);
+    f.particles = Particles::default();
+    let (without, _) = frame(&f);
+    let mut changed = 0;
+    for (i, (a, b)) in with.iter().zip(&without).enumerate() {
+        if (*a - *b).abs().max_element() > 0.02 {
+            changed += 1;
+            assert!(g.object[i] < raster::object::OBSTACLE, "stroke drawn over the sphere at pixel {i}");
+        }
+    }
+    assert!(changed > 50, "strokes must show around the sphere: {changed}");
+}
+
+/// Golden image of a fixed frame. After an intended change, regenerate with
+/// `TOONWATER_UPDATE_GOLDEN=1 cargo test --release render::tests::golden`, look at the new
+/// image, and commit it.
+#[test]
+fn golden_dam_break_three_quarter() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/render_dam_break_three_quarter.png");
+    let img = render(&synthetic::dam_break(120, 0.45), NamedView::ThreeQuarter, 320, 180, &Style::default());
+    if std::env::var_os("TOONWATER_UPDATE_GOLDEN").is_some() {
+        std::fs::write(path, encode_png(&img).expect("png")).expect("write golden");
+    }
+    let golden = image::open(path).expect("golden image (see the doc comment to create it)").to_rgb8();
+    assert_eq!(golden.dimensions(), img.dimensions());
+    // Small tolerance: a few pixels may flip with float rounding across platforms.
+    let off = differing(&golden, &img, 24).len() as f32 / (320.0 * 180.0);
+    assert!(off < 0.002, "{:.3}% of pixels differ from the golden image", off * 100.0);
 }
 
 /// Writes preview frames to `out/` for looking at:
