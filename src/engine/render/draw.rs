@@ -14,6 +14,25 @@ use super::raster::{GBuffer, object};
 /// (an anchor right in front of the eye) and is skipped.
 const MAX_SHAPE_PX: f32 = 1024.0;
 
+/// A [0, 1] colour rounded to 8 bits per channel.
+#[inline]
+pub(crate) fn pack(c: Vec3) -> [u8; 3] {
+    let q = (c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0 + 0.5).as_uvec3();
+    [q.x as u8, q.y as u8, q.z as u8]
+}
+
+/// An 8-bit colour as [0, 1] floats.
+#[inline]
+pub(crate) fn unpack(c: [u8; 3]) -> Vec3 {
+    Vec3::new(f32::from(c[0]), f32::from(c[1]), f32::from(c[2])) * (1.0 / 255.0)
+}
+
+/// Paints `c` over `px` with coverage `k` in [0, 1].
+#[inline]
+pub(crate) fn blend(px: &mut [u8; 3], c: Vec3, k: f32) {
+    *px = pack(unpack(*px).lerp(c, k));
+}
+
 /// Where a stroke may show.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DepthTest {
@@ -34,8 +53,8 @@ impl DepthTest {
 
 /// A frame being painted: colours plus the G-buffer for depth tests.
 pub(crate) struct Canvas<'a> {
-    /// Colours in [0, 1], row-major.
-    pub colour: &'a mut [Vec3],
+    /// 8-bit sRGB colours, row-major.
+    pub colour: &'a mut [[u8; 3]],
     /// The frame's G-buffer.
     pub g: &'a GBuffer,
 }
@@ -103,7 +122,7 @@ pub(crate) fn stroke(canvas: &mut Canvas<'_>, pts: &[StrokePoint], colour: Vec3,
         for x in x0..x1 {
             let (i, j) = (y * w + x, (y - y0) * bw + (x - x0));
             if cover[j] > 0.0 && test.visible(canvas.g, i, depth[j]) {
-                canvas.colour[i] = canvas.colour[i].lerp(colour, cover[j] * alpha);
+                blend(&mut canvas.colour[i], colour, cover[j] * alpha);
             }
         }
     }
@@ -163,8 +182,8 @@ pub(crate) fn blobs(canvas: &mut Canvas<'_>, discs: &[Disc], ring: f32, fill: Ve
             let j = (y - by0) * bw + (x - bx0);
             let i = y * w + x;
             if ring_k[j] > 0.0 && test.visible(canvas.g, i, depth[j]) {
-                let c = canvas.colour[i].lerp(line, ring_k[j]);
-                canvas.colour[i] = c.lerp(fill, fill_k[j]);
+                let c = unpack(canvas.colour[i]).lerp(line, ring_k[j]);
+                canvas.colour[i] = pack(c.lerp(fill, fill_k[j]));
             }
         }
     }

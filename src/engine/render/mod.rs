@@ -177,7 +177,7 @@ pub fn render_frame(
     rest_density: f32,
 ) -> Result<RgbImage, RenderError> {
     let (colour, _) = render_passes(mesh, particles, scene, camera, style, rest_density)?;
-    Ok(to_image(&colour, camera.width, camera.height))
+    Ok(to_image(colour, camera.width, camera.height))
 }
 
 /// All passes of [`render_frame`]; also returns the G-buffer (tests look at it).
@@ -188,7 +188,7 @@ fn render_passes(
     camera: &Camera,
     style: &Style,
     rest_density: f32,
-) -> Result<(Vec<glam::Vec3>, raster::GBuffer), RenderError> {
+) -> Result<(Vec<[u8; 3]>, raster::GBuffer), RenderError> {
     camera.validate()?;
     style.validate()?;
     scene.validate()?;
@@ -248,13 +248,8 @@ fn render_passes(
     Ok((colour, g))
 }
 
-/// Quantises [0, 1] colours to an 8-bit RGB image.
-fn to_image(colour: &[Vec3], width: u32, height: u32) -> RgbImage {
-    let mut raw = vec![0u8; colour.len() * 3];
-    for (px, c) in raw.chunks_exact_mut(3).zip(colour) {
-        let q = (c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0 + 0.5).as_uvec3();
-        px.copy_from_slice(&[q.x as u8, q.y as u8, q.z as u8]);
-    }
-    // The buffer is exactly width·height·3 bytes by construction.
-    RgbImage::from_raw(width, height, raw).unwrap_or_else(|| RgbImage::new(width, height))
+/// The painted frame as an image (a move, not a copy).
+fn to_image(colour: Vec<[u8; 3]>, width: u32, height: u32) -> RgbImage {
+    // The buffer is exactly width·height pixels by construction.
+    RgbImage::from_raw(width, height, colour.into_flattened()).unwrap_or_else(|| RgbImage::new(width, height))
 }

@@ -9,6 +9,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use super::draw::blend;
 use super::raster::{GBuffer, object};
 use super::shade::Shader;
 use super::style::Style;
@@ -79,11 +80,11 @@ fn is_edge(g: &GBuffer, p: &OutlineParams, x: usize, y: usize) -> bool {
         }
     }
     // Creases: the normal turns sharply towards the next pixel right or down.
-    let n = g.normal[i].normalize_or_zero();
+    let n = g.normal[i];
     [nb[1], nb[3]]
         .into_iter()
         .filter_map(same)
-        .any(|q| n.dot(g.normal[q].normalize_or_zero()) < p.crease_cos)
+        .any(|q| n.dot(g.normal[q]) < p.crease_cos)
 }
 
 /// One-pixel edge mask: `strength << 8 | object` per pixel (strength 0 or 255).
@@ -146,21 +147,30 @@ fn soften(mask: &[u16], w: usize, h: usize) -> Vec<f32> {
     out
 }
 
+/// Object whose colour the line at (x, y) takes: the strongest marked pixel among it and
+/// its 8 neighbours (the tent spreads coverage one pixel past the mask).
+fn line_object(mask: &[u16], w: usize, h: usize, x: usize, y: usize) -> u8 {
+    let mut best = 0u16;
+    for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+        for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+            best = best.max(mask[yy * w + xx]);
+        }
+    }
+    best as u8
+}
+
 /// Darkens outline pixels of `colour` in place.
-pub(crate) fn draw_outlines(g: &GBuffer, colour: &mut [Vec3], shader: &Shader, p: &OutlineParams) {
+pub(crate) fn draw_outlines(g: &GBuffer, colour: &mut [[u8; 3]], shader: &Shader, p: &OutlineParams) {
     let (w, h) = (g.width, g.height);
     let mask = dilate(edge_mask(g, p), w, h, p.radius);
     let cover = soften(&mask, w, h);
-    // The line colour comes from the nearest marked pixel's object; the tent spreads
-    // coverage one pixel past the mask, so look one pixel around for it.
-    let mask = dilate(mask, w, h, 1);
     let line: Vec<Vec3> = (0..=255u8).map(|o| shader.base(o) * p.darken).collect();
     colour.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, c) in row.iter_mut().enumerate() {
             let i = y * w + x;
             let k = cover[i];
             if k > 0.0 {
-                *c = c.lerp(line[usize::from(mask[i] as u8)], k);
+                blend(c, line[usize::from(line_object(&mask, w, h, x, y))], k);
             }
         }
     });

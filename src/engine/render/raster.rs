@@ -36,7 +36,7 @@ pub struct GBuffer {
     pub height: usize,
     /// 1 / view depth of the nearest surface, 1/metres; 0 where nothing was drawn.
     pub inv_w: Vec<f32>,
-    /// Interpolated (unnormalised) normal of the nearest surface.
+    /// Unit perspective-correct normal of the nearest surface (facing the camera).
     pub normal: Vec<Vec3>,
     /// Object id of the nearest surface (see [`object`]).
     pub object: Vec<u8>,
@@ -138,6 +138,15 @@ pub(crate) fn fragment(t: &RTri, e: [i64; 3], inv_area: f32) -> (f32, Vec3) {
 }
 
 impl Band<'_> {
+    /// Normalises the band's normals once, so every later pass reads unit normals.
+    pub fn finish(&mut self) {
+        for (n, &o) in self.normal.iter_mut().zip(self.object.iter()) {
+            if o != object::NONE {
+                *n = n.normalize_or(Vec3::Z);
+            }
+        }
+    }
+
     /// Writes one fragment at band-local index `i` through the depth test.
     #[inline]
     pub fn write(&mut self, t: &RTri, inv_w: f32, n: Vec3, i: usize) {
@@ -176,6 +185,7 @@ fn raster_band(tris: &[RTri], ids: &[u32], mut band: Band<'_>) {
             row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
         }
     }
+    band.finish();
 }
 
 /// Triangle ids per band, each list in submission order.

@@ -28,6 +28,7 @@ pub fn rasterize_naive(tris: &[RTri], width: usize, height: usize) -> GBuffer {
             }
         }
     }
+    band.finish();
     g
 }
 

@@ -72,11 +72,28 @@ struct CVert {
     n: Vec3,
 }
 
+/// A vertex projected once, shared by every triangle that uses it.
+#[derive(Clone, Copy)]
+struct PVert {
+    c: Vec4,
+    /// Snapped screen vertex (normal still facing front), when inside the guard band.
+    r: Option<RVert>,
+}
+
 /// Sets up every part's triangles, in part then triangle order.
 pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<RTri> {
     let mut out = Vec::new();
     for part in parts {
-        let clip: Vec<Vec4> = part.positions.par_iter().map(|&p| view.clip(p)).collect();
+        let verts: Vec<PVert> = part
+            .positions
+            .par_iter()
+            .zip(part.normals.par_iter())
+            .map(|(&p, &n)| {
+                let c = view.clip(p);
+                let r = inside_guard(view, c).then(|| snap(view, CVert { c, n }));
+                PVert { c, r }
+            })
+            .collect();
         let chunks: Vec<Vec<RTri>> = part
             .indices
             .par_chunks(CHUNK)
@@ -85,20 +102,47 @@ pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<RTri> {
                 let mut local = Vec::with_capacity(tris.len());
                 for (j, t) in tris.iter().enumerate() {
                     let object = part.objects[if part.objects.len() == 1 { 0 } else { k * CHUNK + j }];
-                    let cv = t.map(|i| CVert {
-                        c: clip[i as usize],
-                        n: part.normals[i as usize],
-                    });
-                    setup_triangle(view, cv, object, part, &mut local);
+                    let pv = t.map(|i| verts[i as usize]);
+                    if let [Some(a), Some(b), Some(c)] = pv.map(|v| v.r) {
+                        emit(view, [a, b, c], object, part, &mut local);
+                    } else {
+                        let cv = [0, 1, 2].map(|m| CVert {
+                            c: pv[m].c,
+                            n: part.normals[t[m] as usize],
+                        });
+                        clip_triangle(view, cv, object, part, &mut local);
+                    }
                 }
                 local
             })
             .collect();
-        for c in chunks {
-            out.extend(c);
-        }
+        append_parallel(&mut out, chunks);
     }
     out
+}
+
+/// Appends `chunks` to `out` in order, copying them in parallel.
+fn append_parallel(out: &mut Vec<RTri>, chunks: Vec<Vec<RTri>>) {
+    let start = out.len();
+    let total: usize = chunks.iter().map(Vec::len).sum();
+    let filler = RTri {
+        v: [RVert { x: 0, y: 0, inv_w: 0.0, n: Vec3::ZERO }; 3],
+        x0: 0,
+        x1: 0,
+        y0: 0,
+        y1: 0,
+        object: 0,
+        water: false,
+    };
+    out.resize(start + total, filler);
+    let mut rest = &mut out[start..];
+    let mut slots = Vec::with_capacity(chunks.len());
+    for c in &chunks {
+        let (head, tail) = rest.split_at_mut(c.len());
+        slots.push(head);
+        rest = tail;
+    }
+    slots.into_par_iter().zip(chunks.par_iter()).for_each(|(dst, src)| dst.copy_from_slice(src));
 }
 
 fn inside_guard(view: &View, c: Vec4) -> bool {
@@ -107,17 +151,14 @@ fn inside_guard(view: &View, c: Vec4) -> bool {
     c.w > view.near && c.x.abs() <= gx * c.w && c.y.abs() <= gy * c.w && c.is_finite()
 }
 
-fn setup_triangle(view: &View, cv: [CVert; 3], object: u8, part: &Part<'_>, out: &mut Vec<RTri>) {
-    if cv.iter().all(|v| inside_guard(view, v.c)) {
-        emit(view, cv, object, part, out);
-        return;
-    }
+fn clip_triangle(view: &View, cv: [CVert; 3], object: u8, part: &Part<'_>, out: &mut Vec<RTri>) {
     if cv.iter().any(|v| !v.c.is_finite()) {
         return;
     }
     let poly = clip_polygon(view, &cv);
     for i in 1..poly.len().saturating_sub(1) {
-        emit(view, [poly[0], poly[i], poly[i + 1]], object, part, out);
+        let tri = [poly[0], poly[i], poly[i + 1]].map(|v| snap(view, v));
+        emit(view, tri, object, part, out);
     }
 }
 
@@ -159,19 +200,18 @@ fn clip_polygon(view: &View, tri: &[CVert; 3]) -> Vec<CVert> {
     poly
 }
 
-fn snap(view: &View, v: CVert, flip: bool) -> RVert {
+fn snap(view: &View, v: CVert) -> RVert {
     let s = view.clip_to_screen(v.c);
     let scale = (1u32 << SUB_BITS) as f32;
     RVert {
         x: (s.x * scale).round() as i32,
         y: (s.y * scale).round() as i32,
         inv_w: 1.0 / v.c.w,
-        n: if flip { -v.n } else { v.n },
+        n: v.n,
     }
 }
 
-fn emit(view: &View, cv: [CVert; 3], object: u8, part: &Part<'_>, out: &mut Vec<RTri>) {
-    let mut v = cv.map(|c| snap(view, c, false));
+fn emit(view: &View, mut v: [RVert; 3], object: u8, part: &Part<'_>, out: &mut Vec<RTri>) {
     let area = signed_area(&v);
     // Counter-clockwise from the front becomes negative area once y points down.
     let front = area < 0;

@@ -5,6 +5,7 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use super::camera::View;
+use super::draw::pack;
 use super::raster::{GBuffer, object};
 use super::style::{Style, rgb};
 
@@ -102,7 +103,7 @@ impl Shader {
         if obj == object::NONE {
             return self.bg_top.lerp(self.bg_bottom, s.y / g.height as f32);
         }
-        let n = g.normal[i].normalize_or(Vec3::Z);
+        let n = g.normal[i];
         let v = view.to_eye(s);
         if obj == object::WATER {
             let back = g.water_back[i];
@@ -118,13 +119,13 @@ impl Shader {
     }
 }
 
-/// Shades every pixel of `g`: colours in [0, 1], sRGB, row-major.
-pub(crate) fn shade(g: &GBuffer, view: &View, shader: &Shader) -> Vec<Vec3> {
-    let mut out = vec![Vec3::ZERO; g.width * g.height];
+/// Shades every pixel of `g`: 8-bit sRGB, row-major.
+pub(crate) fn shade(g: &GBuffer, view: &View, shader: &Shader) -> Vec<[u8; 3]> {
+    let mut out = vec![[0u8; 3]; g.width * g.height];
     out.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
         for (x, c) in row.iter_mut().enumerate() {
             let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-            *c = shader.pixel(g, view, y * g.width + x, s);
+            *c = pack(shader.pixel(g, view, y * g.width + x, s));
         }
     });
     out

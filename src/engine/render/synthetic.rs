@@ -192,7 +192,7 @@ fn surge_height(t: f32, x: f32, y: f32) -> f32 {
 }
 
 /// A synthetic dam-break frame at `t` in [0, 1] with `cells × cells/2` surface cells
-/// (387 gives about 300k triangles), fast particles at the front and spray above it.
+/// (548 gives about 300k triangles), fast particles at the front and spray above it.
 pub fn dam_break(cells: u32, t: f32) -> SyntheticFrame {
     let h = move |x: f32, y: f32| surge_height(t, x, y);
     let mesh = heightfield_slab(Vec2::ZERO, Vec2::new(1.0, 0.5), 0.0, cells, cells / 2, h);

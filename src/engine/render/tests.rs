@@ -154,7 +154,7 @@ fn strokes_are_hidden_behind_nearer_surfaces() {
     let (without, _) = frame(&f);
     let mut changed = 0;
     for (i, (a, b)) in with.iter().zip(&without).enumerate() {
-        if (*a - *b).abs().max_element() > 0.02 {
+        if (0..3).any(|c| a[c].abs_diff(b[c]) > 5) {
             changed += 1;
             assert!(g.object[i] < raster::object::OBSTACLE, "stroke drawn over the sphere at pixel {i}");
         }
@@ -197,5 +197,55 @@ fn write_previews() {
             let png = encode_png(&img).expect("png");
             std::fs::write(format!("out/{name}_{view:?}.png"), png).expect("write");
         }
+    }
+}
+
+#[test]
+#[ignore]
+fn stage_timings() {
+    use std::time::Instant;
+    let f = synthetic::dam_break(548, 0.45);
+    let style = Style::default();
+    let cam = camera(&f, NamedView::ThreeQuarter, 1280, 720);
+    let view = cam.view();
+    for threads in [1, 2] {
+    let mut best = [f64::INFINITY; 10];
+    in_pool(threads, || for _ in 0..12 {
+        let mut ts = vec![Instant::now()];
+        let scenery = scenery::build(&f.scene);
+        let parts = [
+            setup::Part { positions: &scenery.positions, normals: &scenery.normals, indices: &scenery.indices, objects: &scenery.objects, two_sided: false, water: false },
+            setup::Part { positions: &f.mesh.positions, normals: &f.mesh.normals, indices: &f.mesh.indices, objects: &[1], two_sided: true, water: true },
+        ];
+        let tris = setup::setup(&view, &parts);
+        ts.push(Instant::now());
+        let g = raster::rasterize(&tris, 1280, 720);
+        ts.push(Instant::now());
+        let shader = shade::Shader::new(&style, 1.0);
+        let mut colour = shade::shade(&g, &view, &shader);
+        ts.push(Instant::now());
+        let anchors = anchor::surface_anchors(&f.particles, &g, &view, 0.02);
+        ts.push(Instant::now());
+        let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
+        ripples::draw_ripples(&mut canvas, &anchors, &view, &style, 1.0, 0.02);
+        ts.push(Instant::now());
+        outline::draw_outlines(&g, &mut colour, &shader, &outline::OutlineParams::new(&style).unwrap());
+        ts.push(Instant::now());
+        let mut discs = Vec::new();
+        crests::crest_discs(&anchors, &view, &style, 1.0, &mut discs);
+        foam::foam_discs(&f.particles, &view, &style, 0.015, REST_DENSITY, &mut discs);
+        let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
+        draw::blobs(&mut canvas, &discs, 1.5, Vec3::ONE, Vec3::ZERO, draw::DepthTest { tolerance: 0.02, water_only: false });
+        ts.push(Instant::now());
+        let img = to_image(colour, 1280, 720);
+        ts.push(Instant::now());
+        let _ = encode_png(&img);
+        ts.push(Instant::now());
+        for k in 1..ts.len() {
+            best[k - 1] = best[k - 1].min((ts[k] - ts[k - 1]).as_secs_f64() * 1e3);
+        }
+    });
+    eprintln!("{threads} threads, best ms: setup {:.1} raster {:.1} shade {:.1} anchors {:.1} ripples {:.1} outline {:.1} blobs {:.1} image {:.1} png {:.1} | sum {:.1}",
+        best[0], best[1], best[2], best[3], best[4], best[5], best[6], best[7], best[8], best[..9].iter().sum::<f64>());
     }
 }
