@@ -56,11 +56,13 @@ pub(crate) fn crest_discs(anchors: &[Anchor], view: &View, style: &Style, extent
             Some(dx) if dx.abs() > 0.5 => dx.signum(),
             _ => if unit(s, a.id, SALT + 2) < 0.5 { -1.0 } else { 1.0 },
         };
+        // Fade in by growing, mostly: a faint outlined blob reads as a grey ghost.
+        let (grow, alpha) = (alpha.sqrt(), (2.0 * alpha).min(1.0));
         let big_a = width / std::f32::consts::TAU;
         let big_b = width * range(s, a.id, SALT + 3, 0.15, 0.22);
         let skeletons = [
-            (big_a, big_b, Vec2::ZERO, (0.05, 0.1)),
-            (0.75 * big_a, 0.55 * big_b, Vec2::new(0.0, 0.6 * big_b), (0.035, 0.06)),
+            (big_a, big_b, Vec2::ZERO, (0.06, 0.12)),
+            (0.75 * big_a, 0.55 * big_b, Vec2::new(0.0, 0.6 * big_b), (0.05, 0.08)),
         ];
         for (c, (ca, cb, offset, (r0, r1))) in skeletons.into_iter().enumerate() {
             for k in 0..CIRCLES {
@@ -68,8 +70,10 @@ pub(crate) fn crest_discs(anchors: &[Anchor], view: &View, style: &Style, extent
                 let p = cycloid_point(ca, cb, k) + offset;
                 out.push(Disc {
                     c: a.screen + Vec2::new(facing * p.x, p.y),
-                    r: (width * range(s, a.id, draw, r0, r1)).max(0.8),
-                    depth: a.depth,
+                    r: grow * (width * range(s, a.id, draw, r0, r1)).max(0.8),
+                    // Crests stand on the surface: lift them by half their size so the water
+                    // under their base does not cut them.
+                    depth: a.depth - 0.5 * width / px_per_m,
                     alpha,
                 });
             }

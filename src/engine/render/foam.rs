@@ -35,7 +35,9 @@ pub(crate) fn foam_discs(
             }
             let (c, w) = view.project(p.position[i])?;
             let radius = style.foam_size * spacing * range(style.seed, p.id[i], SALT, 0.7, 1.3);
-            let r = (radius * view.focal_px / w).max(1.0);
+            // Grow in more than fade in: faint outlined blobs read as grey ghosts.
+            let r = (alpha.sqrt() * radius * view.focal_px / w).max(1.0);
+            let alpha = (2.0 * alpha).min(1.0);
             Some((p.id[i], Disc { c, r, depth: w - radius, alpha }))
         })
         .collect();

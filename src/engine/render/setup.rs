@@ -212,6 +212,23 @@ fn snap(view: &View, v: CVert) -> RVert {
 }
 
 fn emit(view: &View, mut v: [RVert; 3], object: u8, part: &Part<'_>, out: &mut Vec<RTri>) {
+    let one = 1i32 << SUB_BITS;
+    let half = one / 2;
+    // Pixel (px, py) has its centre at px*256 + 128; the box holds every centre that can
+    // be inside. Most triangles of a fine mesh hold none and leave here, before any more
+    // arithmetic.
+    let lo = |a: i32| (a - half + one - 1).div_euclid(one);
+    let hi = |a: i32| (a - half).div_euclid(one);
+    let x0 = lo(v[0].x.min(v[1].x).min(v[2].x)).max(0);
+    let x1 = hi(v[0].x.max(v[1].x).max(v[2].x)).min(view.width as i32 - 1);
+    if x0 > x1 {
+        return;
+    }
+    let y0 = lo(v[0].y.min(v[1].y).min(v[2].y)).max(0);
+    let y1 = hi(v[0].y.max(v[1].y).max(v[2].y)).min(view.height as i32 - 1);
+    if y0 > y1 {
+        return;
+    }
     let area = signed_area(&v);
     // Counter-clockwise from the front becomes negative area once y points down.
     let front = area < 0;
@@ -224,19 +241,6 @@ fn emit(view: &View, mut v: [RVert; 3], object: u8, part: &Part<'_>, out: &mut V
         for r in &mut v {
             r.n = -r.n;
         }
-    }
-    let one = 1i32 << SUB_BITS;
-    let half = one / 2;
-    // Pixel (px, py) has its centre at px*256 + 128; the box holds every centre that can
-    // be inside.
-    let lo = |a: i32| (a - half + one - 1).div_euclid(one);
-    let hi = |a: i32| (a - half).div_euclid(one);
-    let x0 = lo(v.iter().map(|r| r.x).min().unwrap_or(0)).max(0);
-    let y0 = lo(v.iter().map(|r| r.y).min().unwrap_or(0)).max(0);
-    let x1 = hi(v.iter().map(|r| r.x).max().unwrap_or(-1)).min(view.width as i32 - 1);
-    let y1 = hi(v.iter().map(|r| r.y).max().unwrap_or(-1)).min(view.height as i32 - 1);
-    if x0 > x1 || y0 > y1 {
-        return;
     }
     out.push(RTri {
         v,

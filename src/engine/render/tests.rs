@@ -198,6 +198,10 @@ fn write_previews() {
             std::fs::write(format!("out/{name}_{view:?}.png"), png).expect("write");
         }
     }
+    // A close look at crests and foam: the middle of a large three-quarter frame.
+    let img = render(&frames[1].1, NamedView::ThreeQuarter, 1920, 1080, &style);
+    let crop = image::imageops::crop_imm(&img, 640, 360, 640, 360).to_image();
+    std::fs::write("out/dam_crest_crop.png", encode_png(&crop).expect("png")).expect("write");
 }
 
 #[test]
