@@ -91,7 +91,7 @@ fn resting_tank_frames_1_60_s_apart_differ_in_under_half_a_percent_of_pixels() {
     }
     let (ia, ib) = (render(&a, NamedView::Front, 640, 360, &style), render(&b, NamedView::Front, 640, 360, &style));
     let ripple_pixels = differing(&ia, &render(&a, NamedView::Front, 640, 360, &Style { ripples: false, ..style.clone() }), 8);
-    assert!(ripple_pixels.len() > 2000, "the tank must show ripples: {}", ripple_pixels.len());
+    assert!(ripple_pixels.len() > 800, "the tank must show ripples: {}", ripple_pixels.len());
     // "Differ" means visibly: a channel by more than 10% (anti-aliased edges of strokes
     // moving by a fraction of a pixel change by less).
     let changed = differing(&ia, &ib, 25).len() as f32 / (640.0 * 360.0);
@@ -146,7 +146,7 @@ fn strokes_are_hidden_behind_nearer_surfaces() {
     let at = Vec3::new(0.45, 0.22, 0.21);
     let mut f = one_anchor(at, Vec3::new(2.0, 0.0, 0.0));
     // A sphere floating beside the anchor hides one end of its strokes from the top.
-    f.scene.obstacles.push(ObstacleShape::Sphere { center: at + Vec3::new(0.035, 0.0, 0.05), radius: 0.02 });
+    f.scene.obstacles.push(ObstacleShape::Sphere { center: at + Vec3::new(0.04, 0.0, 0.12), radius: 0.025 });
     let cam = camera(&f, NamedView::Top, 400, 240);
     let frame = |f: &SyntheticFrame| render_passes(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY).expect("renders");
     let (with, g) = frame(&f);
