@@ -58,7 +58,7 @@ pub(crate) fn surface_anchors(
                 surface: view.unproject(s, depth),
                 screen: s,
                 depth,
-                normal: g.normal[k],
+                normal: g.normal(k),
                 velocity: p.velocity[i],
                 visibility,
             })

@@ -41,8 +41,9 @@ impl OutlineParams {
     }
 }
 
-/// Whether pixel (x, y) is the near side of a discontinuity.
-fn is_edge(g: &GBuffer, p: &OutlineParams, x: usize, y: usize) -> bool {
+/// Whether pixel (x, y) is the near side of a discontinuity; `depth` is the view depth per
+/// pixel, metres.
+fn is_edge(g: &GBuffer, depth: &[f32], p: &OutlineParams, x: usize, y: usize) -> bool {
     let (w, h) = (g.width, g.height);
     let i = y * w + x;
     let o = g.object[i];
@@ -70,29 +71,30 @@ fn is_edge(g: &GBuffer, p: &OutlineParams, x: usize, y: usize) -> bool {
         return true;
     }
     let same = |q: Option<usize>| q.filter(|&q| g.object[q] == o);
-    let d = g.depth(i);
+    let d = depth[i];
     // Silhouettes within one object: the depth curves sharply away from this pixel.
     for (a, b) in [(nb[0], nb[1]), (nb[2], nb[3])] {
         if let (Some(a), Some(b)) = (same(a), same(b))
-            && g.depth(a) + g.depth(b) - 2.0 * d > p.depth_edge * d
+            && depth[a] + depth[b] - 2.0 * d > p.depth_edge * d
         {
             return true;
         }
     }
     // Creases: the normal turns sharply towards the next pixel right or down.
-    let n = g.normal[i];
+    let n = g.normal(i);
     [nb[1], nb[3]]
         .into_iter()
         .filter_map(same)
-        .any(|q| n.dot(g.normal[q]) < p.crease_cos)
+        .any(|q| n.dot(g.normal(q)) < p.crease_cos)
 }
 
 /// One-pixel edge mask: `strength << 8 | object` per pixel (strength 0 or 255).
 fn edge_mask(g: &GBuffer, p: &OutlineParams) -> Vec<u16> {
+    let depth: Vec<f32> = g.inv_w.par_iter().map(|&v| 1.0 / v).collect();
     let mut mask = vec![0u16; g.width * g.height];
     mask.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
         for (x, m) in row.iter_mut().enumerate() {
-            if is_edge(g, p, x, y) {
+            if is_edge(g, &depth, p, x, y) {
                 *m = 0xff00 | u16::from(g.object[y * g.width + x]);
             }
         }

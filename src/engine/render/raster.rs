@@ -36,11 +36,12 @@ pub struct GBuffer {
     pub height: usize,
     /// 1 / view depth of the nearest surface, 1/metres; 0 where nothing was drawn.
     pub inv_w: Vec<f32>,
-    /// Unit perspective-correct normal of the nearest surface (facing the camera).
-    pub normal: Vec<Vec3>,
+    /// Unit perspective-correct normal of the nearest surface (facing the camera); stored
+    /// as arrays so a fresh buffer comes zeroed from the allocator.
+    pub normal: Vec<[f32; 3]>,
     /// Object id of the nearest surface (see [`object`]).
     pub object: Vec<u8>,
-    /// 1 / view depth of the farthest water surface, 1/metres; +∞ where there is no water.
+    /// 1 / view depth of the farthest water surface, 1/metres; 0 where there is no water.
     pub water_back: Vec<f32>,
 }
 
@@ -52,15 +53,20 @@ impl GBuffer {
             width,
             height,
             inv_w: vec![0.0; n],
-            normal: vec![Vec3::ZERO; n],
+            normal: vec![[0.0; 3]; n],
             object: vec![object::NONE; n],
-            water_back: vec![f32::INFINITY; n],
+            water_back: vec![0.0; n],
         }
     }
 
     /// View depth at pixel `i`, metres (+∞ for background).
     pub fn depth(&self, i: usize) -> f32 {
         1.0 / self.inv_w[i]
+    }
+
+    /// Unit normal at pixel `i` (zero for background).
+    pub fn normal(&self, i: usize) -> Vec3 {
+        Vec3::from(self.normal[i])
     }
 }
 
@@ -69,7 +75,7 @@ pub(crate) struct Band<'a> {
     pub row0: usize,
     pub width: usize,
     pub inv_w: &'a mut [f32],
-    pub normal: &'a mut [Vec3],
+    pub normal: &'a mut [[f32; 3]],
     pub object: &'a mut [u8],
     pub water_back: &'a mut [f32],
 }
@@ -84,7 +90,7 @@ pub(crate) struct Edges {
 
 impl Edges {
     pub fn new(t: &RTri) -> Edges {
-        let e = [(0, 1), (1, 2), (2, 0)].map(|(a, b)| {
+        let edge = |a: usize, b: usize| {
             let (a, b) = (t.v[a], t.v[b]);
             let dx = b.x as i64 - a.x as i64;
             let dy = b.y as i64 - a.y as i64;
@@ -93,31 +99,33 @@ impl Edges {
             // so a pixel on a shared edge belongs to exactly one triangle.
             let top_left = (dy == 0 && dx > 0) || dy < 0;
             (dx, dy, a.x as i64, a.y as i64, if top_left { 0 } else { -1 })
-        });
+        };
         Edges {
-            e,
+            e: [edge(0, 1), edge(1, 2), edge(2, 0)],
             inv_area: 1.0 / signed_area(&t.v) as f32,
         }
     }
 
-    /// Edge values (v0→v1, v1→v2, v2→v0) at a fixed-point sample, plus their biases.
+    /// Edge values (v0→v1, v1→v2, v2→v0) at a fixed-point sample.
+    #[inline]
     pub fn at(&self, px: i64, py: i64) -> [i64; 3] {
-        self.e.map(|(dx, dy, ax, ay, _)| dx * (py - ay) - dy * (px - ax))
+        let f = |(dx, dy, ax, ay, _): (i64, i64, i64, i64, i64)| dx * (py - ay) - dy * (px - ax);
+        [f(self.e[0]), f(self.e[1]), f(self.e[2])]
     }
 
     /// The top-left biases (0 or −1) of the three edges.
     pub fn bias(&self) -> [i64; 3] {
-        self.e.map(|e| e.4)
+        [self.e[0].4, self.e[1].4, self.e[2].4]
     }
 
     /// Change of each edge value for one pixel step right.
     fn step_x(&self) -> [i64; 3] {
-        self.e.map(|(_, dy, ..)| -dy << SUB_BITS)
+        [-self.e[0].1 << SUB_BITS, -self.e[1].1 << SUB_BITS, -self.e[2].1 << SUB_BITS]
     }
 
     /// Change of each edge value for one pixel step down.
     fn step_y(&self) -> [i64; 3] {
-        self.e.map(|(dx, ..)| dx << SUB_BITS)
+        [self.e[0].0 << SUB_BITS, self.e[1].0 << SUB_BITS, self.e[2].0 << SUB_BITS]
     }
 }
 
@@ -142,7 +150,7 @@ impl Band<'_> {
     pub fn finish(&mut self) {
         for (n, &o) in self.normal.iter_mut().zip(self.object.iter()) {
             if o != object::NONE {
-                *n = n.normalize_or(Vec3::Z);
+                *n = Vec3::from(*n).normalize_or(Vec3::Z).to_array();
             }
         }
     }
@@ -150,24 +158,24 @@ impl Band<'_> {
     /// Writes one fragment at band-local index `i` through the depth test.
     #[inline]
     pub fn write(&mut self, t: &RTri, inv_w: f32, n: Vec3, i: usize) {
-        if t.water && inv_w < self.water_back[i] {
+        let back = self.water_back[i];
+        if t.water && (back == 0.0 || inv_w < back) {
             self.water_back[i] = inv_w;
         }
         // Strictly nearer wins, so on a tie the earlier triangle stays: order decides, and
         // the order is the submission order in every band.
         if inv_w > self.inv_w[i] {
             self.inv_w[i] = inv_w;
-            self.normal[i] = n;
+            self.normal[i] = n.to_array();
             self.object[i] = t.object;
         }
     }
 }
 
-fn raster_band(tris: &[RTri], ids: &[u32], mut band: Band<'_>) {
+fn raster_band<'a>(tris: impl Iterator<Item = &'a RTri>, mut band: Band<'_>) {
     let rows = band.inv_w.len() / band.width;
     let (r0, r1) = (band.row0, band.row0 + rows - 1);
-    for &id in ids {
-        let t = &tris[id as usize];
+    for t in tris {
         let edges = Edges::new(t);
         let (bias, sx, sy) = (edges.bias(), edges.step_x(), edges.step_y());
         let (ys, ye) = ((t.y0 as usize).max(r0), (t.y1 as usize).min(r1));
@@ -188,33 +196,52 @@ fn raster_band(tris: &[RTri], ids: &[u32], mut band: Band<'_>) {
     band.finish();
 }
 
-/// Triangle ids per band, each list in submission order.
-fn bin(tris: &[RTri], bands: usize) -> (Vec<u32>, Vec<usize>) {
-    let mut start = vec![0usize; bands + 1];
-    for t in tris {
-        for b in t.y0 as usize / BAND_ROWS..=t.y1 as usize / BAND_ROWS {
-            start[b + 1] += 1;
-        }
-    }
-    for b in 0..bands {
-        start[b + 1] += start[b];
-    }
-    let mut fill = start.clone();
-    let mut ids = vec![0u32; start[bands]];
-    for (i, t) in tris.iter().enumerate() {
-        for b in t.y0 as usize / BAND_ROWS..=t.y1 as usize / BAND_ROWS {
-            ids[fill[b]] = i as u32;
-            fill[b] += 1;
-        }
-    }
-    (ids, start)
+/// One chunk of set-up triangles, binned to bands of rows right where it was made (while
+/// it is in cache).
+#[derive(Clone, Debug, Default)]
+pub struct TriChunk {
+    /// Triangles in submission order.
+    pub tris: Vec<RTri>,
+    /// `ids[start[b]..start[b + 1]]` are the triangles touching band `b`, in order.
+    start: Vec<u32>,
+    /// Triangle indices into `tris`, grouped by band.
+    ids: Vec<u32>,
 }
 
-/// Rasterises set-up triangles into a fresh G-buffer.
-pub fn rasterize(tris: &[RTri], width: usize, height: usize) -> GBuffer {
+impl TriChunk {
+    /// Bins `tris` to `bands` bands of [`BAND_ROWS`] rows.
+    pub fn new(tris: Vec<RTri>, bands: usize) -> TriChunk {
+        let band = |row: u16| row as usize / BAND_ROWS;
+        let mut start = vec![0u32; bands + 1];
+        for t in &tris {
+            for b in band(t.y0)..=band(t.y1) {
+                start[b + 1] += 1;
+            }
+        }
+        for b in 0..bands {
+            start[b + 1] += start[b];
+        }
+        let mut fill = start.clone();
+        let mut ids = vec![0u32; start[bands] as usize];
+        for (i, t) in tris.iter().enumerate() {
+            for b in band(t.y0)..=band(t.y1) {
+                ids[fill[b] as usize] = i as u32;
+                fill[b] += 1;
+            }
+        }
+        TriChunk { tris, start, ids }
+    }
+
+    /// The triangles touching band `b`, in submission order.
+    fn band(&self, b: usize) -> impl Iterator<Item = &RTri> {
+        let ids = &self.ids[self.start[b] as usize..self.start[b + 1] as usize];
+        ids.iter().map(|&i| &self.tris[i as usize])
+    }
+}
+
+/// Rasterises set-up triangle chunks (in submission order) into a fresh G-buffer.
+pub fn rasterize(chunks: &[TriChunk], width: usize, height: usize) -> GBuffer {
     let mut g = GBuffer::new(width, height);
-    let bands = height.div_ceil(BAND_ROWS);
-    let (ids, start) = bin(tris, bands);
     let n = BAND_ROWS * width;
     g.inv_w
         .par_chunks_mut(n)
@@ -231,7 +258,7 @@ pub fn rasterize(tris: &[RTri], width: usize, height: usize) -> GBuffer {
                 object,
                 water_back,
             };
-            raster_band(tris, &ids[start[b]..start[b + 1]], band);
+            raster_band(chunks.iter().flat_map(|c| c.band(b)), band);
         });
     g
 }

@@ -1,11 +1,10 @@
 //! The naive rasteriser the fast one is tested against: every triangle tests every pixel
 //! of the image, evaluating its edge functions from scratch, one thread, no bins or boxes.
 
-use super::raster::{Band, Edges, GBuffer, centre, fragment};
-use super::setup::RTri;
+use super::raster::{Band, Edges, GBuffer, TriChunk, centre, fragment};
 
 /// Rasterises `tris` pixel by pixel.
-pub fn rasterize_naive(tris: &[RTri], width: usize, height: usize) -> GBuffer {
+pub fn rasterize_naive(chunks: &[TriChunk], width: usize, height: usize) -> GBuffer {
     let mut g = GBuffer::new(width, height);
     let mut band = Band {
         row0: 0,
@@ -15,7 +14,7 @@ pub fn rasterize_naive(tris: &[RTri], width: usize, height: usize) -> GBuffer {
         object: &mut g.object,
         water_back: &mut g.water_back,
     };
-    for t in tris {
+    for t in chunks.iter().flat_map(|c| &c.tris) {
         let edges = Edges::new(t);
         let bias = edges.bias();
         for y in 0..height {
@@ -85,7 +84,8 @@ mod tests {
                 water: seed < 2,
             };
             let tris = setup(&view, &[part]);
-            assert!(tris.len() > 100, "too few triangles on screen: {}", tris.len());
+            let count: usize = tris.iter().map(|c| c.tris.len()).sum();
+            assert!(count > 100, "too few triangles on screen: {count}");
             let naive = rasterize_naive(&tris, w as usize, h as usize);
             assert!(naive.object.iter().filter(|&&o| o != 0).count() > 1000);
             for threads in [1, 3] {
@@ -129,10 +129,10 @@ mod tests {
                 water: false,
             }],
         );
-        assert_eq!(tris.len(), k as usize);
+        assert_eq!(tris.iter().map(|c| c.tris.len()).sum::<usize>(), k as usize);
         let mut count = vec![0u32; w * h];
-        for t in &tris {
-            let g = rasterize_naive(std::slice::from_ref(t), w, h);
+        for t in tris.iter().flat_map(|c| &c.tris) {
+            let g = rasterize_naive(&[TriChunk::new(vec![*t], 4)], w, h);
             for (c, o) in count.iter_mut().zip(&g.object) {
                 *c += u32::from(*o != 0);
             }

@@ -8,6 +8,7 @@ use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
 use super::camera::View;
+use super::raster::{BAND_ROWS, TriChunk};
 
 /// Sub-pixel bits of the fixed-point screen coordinates.
 pub const SUB_BITS: u32 = 8;
@@ -72,29 +73,27 @@ struct CVert {
     n: Vec3,
 }
 
-/// A vertex projected once, shared by every triangle that uses it.
-#[derive(Clone, Copy)]
-struct PVert {
-    c: Vec4,
-    /// Snapped screen vertex (normal still facing front), when inside the guard band.
-    r: Option<RVert>,
-}
-
-/// Sets up every part's triangles, in part then triangle order.
-pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<RTri> {
+/// Sets up every part's triangles: chunks in part then triangle order.
+pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<TriChunk> {
+    let bands = (view.height as usize).div_ceil(BAND_ROWS);
     let mut out = Vec::new();
     for part in parts {
-        let verts: Vec<PVert> = part
+        // Snapped once per vertex; a negative 1/w marks a vertex outside the guard band,
+        // whose triangles take the clipping path.
+        let verts: Vec<RVert> = part
             .positions
             .par_iter()
             .zip(part.normals.par_iter())
             .map(|(&p, &n)| {
                 let c = view.clip(p);
-                let r = inside_guard(view, c).then(|| snap(view, CVert { c, n }));
-                PVert { c, r }
+                if inside_guard(view, c) {
+                    snap(view, CVert { c, n })
+                } else {
+                    RVert { x: 0, y: 0, inv_w: -1.0, n }
+                }
             })
             .collect();
-        let chunks: Vec<Vec<RTri>> = part
+        let chunks: Vec<TriChunk> = part
             .indices
             .par_chunks(CHUNK)
             .enumerate()
@@ -102,47 +101,23 @@ pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<RTri> {
                 let mut local = Vec::with_capacity(tris.len());
                 for (j, t) in tris.iter().enumerate() {
                     let object = part.objects[if part.objects.len() == 1 { 0 } else { k * CHUNK + j }];
-                    let pv = t.map(|i| verts[i as usize]);
-                    if let [Some(a), Some(b), Some(c)] = pv.map(|v| v.r) {
-                        emit(view, [a, b, c], object, part, &mut local);
+                    let v = [verts[t[0] as usize], verts[t[1] as usize], verts[t[2] as usize]];
+                    if v[0].inv_w > 0.0 && v[1].inv_w > 0.0 && v[2].inv_w > 0.0 {
+                        emit(view, v, object, part, &mut local);
                     } else {
-                        let cv = [0, 1, 2].map(|m| CVert {
-                            c: pv[m].c,
-                            n: part.normals[t[m] as usize],
+                        let cv = t.map(|i| CVert {
+                            c: view.clip(part.positions[i as usize]),
+                            n: part.normals[i as usize],
                         });
                         clip_triangle(view, cv, object, part, &mut local);
                     }
                 }
-                local
+                TriChunk::new(local, bands)
             })
             .collect();
-        append_parallel(&mut out, chunks);
+        out.extend(chunks);
     }
     out
-}
-
-/// Appends `chunks` to `out` in order, copying them in parallel.
-fn append_parallel(out: &mut Vec<RTri>, chunks: Vec<Vec<RTri>>) {
-    let start = out.len();
-    let total: usize = chunks.iter().map(Vec::len).sum();
-    let filler = RTri {
-        v: [RVert { x: 0, y: 0, inv_w: 0.0, n: Vec3::ZERO }; 3],
-        x0: 0,
-        x1: 0,
-        y0: 0,
-        y1: 0,
-        object: 0,
-        water: false,
-    };
-    out.resize(start + total, filler);
-    let mut rest = &mut out[start..];
-    let mut slots = Vec::with_capacity(chunks.len());
-    for c in &chunks {
-        let (head, tail) = rest.split_at_mut(c.len());
-        slots.push(head);
-        rest = tail;
-    }
-    slots.into_par_iter().zip(chunks.par_iter()).for_each(|(dst, src)| dst.copy_from_slice(src));
 }
 
 fn inside_guard(view: &View, c: Vec4) -> bool {

@@ -97,17 +97,14 @@ impl Shader {
         }
     }
 
-    /// Colour of pixel `i` at screen position `s`.
+    /// Colour of the surface at pixel `i`, screen position `s`.
     fn pixel(&self, g: &GBuffer, view: &View, i: usize, s: Vec2) -> Vec3 {
         let obj = g.object[i];
-        if obj == object::NONE {
-            return self.bg_top.lerp(self.bg_bottom, s.y / g.height as f32);
-        }
-        let n = g.normal[i];
+        let n = g.normal(i);
         let v = view.to_eye(s);
         if obj == object::WATER {
             let back = g.water_back[i];
-            let thickness = if back.is_finite() && back > 0.0 {
+            let thickness = if back > 0.0 {
                 1.0 / back - 1.0 / g.inv_w[i]
             } else {
                 f32::INFINITY
@@ -123,9 +120,15 @@ impl Shader {
 pub(crate) fn shade(g: &GBuffer, view: &View, shader: &Shader) -> Vec<[u8; 3]> {
     let mut out = vec![[0u8; 3]; g.width * g.height];
     out.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
-        for (x, c) in row.iter_mut().enumerate() {
-            let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-            *c = pack(shader.pixel(g, view, y * g.width + x, s));
+        let sy = y as f32 + 0.5;
+        let background = pack(shader.bg_top.lerp(shader.bg_bottom, sy / g.height as f32));
+        let objects = &g.object[y * g.width..(y + 1) * g.width];
+        for (x, (c, &o)) in row.iter_mut().zip(objects).enumerate() {
+            *c = if o == object::NONE {
+                background
+            } else {
+                pack(shader.pixel(g, view, y * g.width + x, Vec2::new(x as f32 + 0.5, sy)))
+            };
         }
     });
     out

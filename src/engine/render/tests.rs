@@ -214,7 +214,7 @@ fn stage_timings() {
     let view = cam.view();
     for threads in [1, 2] {
     let mut best = [f64::INFINITY; 10];
-    in_pool(threads, || for _ in 0..12 {
+    in_pool(threads, || for _ in 0..25 {
         let mut ts = vec![Instant::now()];
         let scenery = scenery::build(&f.scene);
         let parts = [
