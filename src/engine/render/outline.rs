@@ -41,64 +41,48 @@ impl OutlineParams {
     }
 }
 
-/// Whether pixel (x, y) is the near side of a discontinuity; `depth` is the view depth per
-/// pixel, metres.
-fn is_edge(g: &GBuffer, depth: &[f32], p: &OutlineParams, x: usize, y: usize) -> bool {
+/// Marks row `y` of the one-pixel edge mask: `0xff00 | object` where pixel (x, y) is the
+/// near side of a discontinuity; `depth` is the view depth per pixel, metres.
+fn edge_row(g: &GBuffer, depth: &[f32], p: &OutlineParams, y: usize, row: &mut [u16]) {
     let (w, h) = (g.width, g.height);
-    let i = y * w + x;
-    let o = g.object[i];
-    if o == object::NONE {
-        return false;
-    }
-    let mut nb = [None; 4];
-    if x > 0 {
-        nb[0] = Some(i - 1);
-    }
-    if x + 1 < w {
-        nb[1] = Some(i + 1);
-    }
-    if y > 0 {
-        nb[2] = Some(i - w);
-    }
-    if y + 1 < h {
-        nb[3] = Some(i + w);
-    }
-    // Contact lines and silhouettes against other objects or the background: the nearer
-    // side is marked, and both sides where the depths nearly agree (a contact), so the line
-    // does not break up where the nearer side alternates.
-    let near = |q: usize| g.inv_w[i] >= g.inv_w[q] * (1.0 - CONTACT_DEPTH);
-    if nb.iter().flatten().any(|&q| g.object[q] != o && near(q)) {
-        return true;
-    }
-    let same = |q: Option<usize>| q.filter(|&q| g.object[q] == o);
-    let d = depth[i];
-    // Silhouettes within one object: the depth curves sharply away from this pixel.
-    for (a, b) in [(nb[0], nb[1]), (nb[2], nb[3])] {
-        if let (Some(a), Some(b)) = (same(a), same(b))
-            && depth[a] + depth[b] - 2.0 * d > p.depth_edge * d
-        {
-            return true;
+    let (obj, inv_w) = (&g.object, &g.inv_w);
+    for (x, m) in row.iter_mut().enumerate() {
+        let i = y * w + x;
+        let o = obj[i];
+        if o == object::NONE {
+            continue;
+        }
+        // Neighbours; off the image a pixel is its own neighbour (so no edge there).
+        let l = if x > 0 { i - 1 } else { i };
+        let r = if x + 1 < w { i + 1 } else { i };
+        let u = if y > 0 { i - w } else { i };
+        let d = if y + 1 < h { i + w } else { i };
+        // Contact lines and silhouettes against other objects or the background: the
+        // nearer side is marked, and both sides where the depths nearly agree (a contact),
+        // so the line does not break up where the nearer side alternates.
+        let near = inv_w[i] / (1.0 - CONTACT_DEPTH);
+        let contact = [l, r, u, d].iter().any(|&q| obj[q] != o && near >= inv_w[q]);
+        // Silhouettes within one object: the depth curves sharply away from this pixel.
+        let di = depth[i];
+        let curve = |a: usize, b: usize| {
+            obj[a] == o && obj[b] == o && depth[a] + depth[b] - 2.0 * di > p.depth_edge * di
+        };
+        // Creases: the normal turns sharply towards the next pixel right or down.
+        let n = g.normal(i);
+        let crease = |q: usize| obj[q] == o && n.dot(g.normal(q)) < p.crease_cos;
+        if contact || curve(l, r) || curve(u, d) || crease(r) || crease(d) {
+            *m = 0xff00 | u16::from(o);
         }
     }
-    // Creases: the normal turns sharply towards the next pixel right or down.
-    let n = g.normal(i);
-    [nb[1], nb[3]]
-        .into_iter()
-        .filter_map(same)
-        .any(|q| n.dot(g.normal(q)) < p.crease_cos)
 }
 
 /// One-pixel edge mask: `strength << 8 | object` per pixel (strength 0 or 255).
 fn edge_mask(g: &GBuffer, p: &OutlineParams) -> Vec<u16> {
     let depth: Vec<f32> = g.inv_w.par_iter().map(|&v| 1.0 / v).collect();
     let mut mask = vec![0u16; g.width * g.height];
-    mask.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
-        for (x, m) in row.iter_mut().enumerate() {
-            if is_edge(g, &depth, p, x, y) {
-                *m = 0xff00 | u16::from(g.object[y * g.width + x]);
-            }
-        }
-    });
+    mask.par_chunks_mut(g.width)
+        .enumerate()
+        .for_each(|(y, row)| edge_row(g, &depth, p, y, row));
     mask
 }
 
@@ -125,28 +109,21 @@ fn dilate(mask: Vec<u16>, w: usize, h: usize, radius: usize) -> Vec<u16> {
     out
 }
 
-/// Separable [1 2 1] tent of the mask strengths, scaled so a 1-pixel line peaks at 1.
-fn soften(mask: &[u16], w: usize, h: usize) -> Vec<f32> {
+/// Horizontal [1 2 1] tent of the mask strengths.
+fn tent_rows(mask: &[u16], w: usize) -> Vec<f32> {
     let s = |v: u16| f32::from(v >> 8);
-    let mut tmp = vec![0f32; w * h];
-    tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let m = &mask[y * w..(y + 1) * w];
+    let mut tmp = vec![0f32; mask.len()];
+    tmp.par_chunks_mut(w).zip(mask.par_chunks(w)).for_each(|(row, m)| {
+        if m.iter().all(|&v| v == 0) {
+            return;
+        }
         for (x, t) in row.iter_mut().enumerate() {
             let l = s(m[x.saturating_sub(1)]);
             let r = s(m[(x + 1).min(w - 1)]);
             *t = l + 2.0 * s(m[x]) + r;
         }
     });
-    let mut out = vec![0f32; w * h];
-    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let (u, d) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        for (x, o) in row.iter_mut().enumerate() {
-            let v = tmp[u * w + x] + 2.0 * tmp[y * w + x] + tmp[d * w + x];
-            // A lone line sums to 255·4 at its centre: that is full coverage.
-            *o = (v / (255.0 * 4.0)).min(1.0);
-        }
-    });
-    out
+    tmp
 }
 
 /// Object whose colour the line at (x, y) takes: the strongest marked pixel among it and
@@ -165,13 +142,16 @@ fn line_object(mask: &[u16], w: usize, h: usize, x: usize, y: usize) -> u8 {
 pub(crate) fn draw_outlines(g: &GBuffer, colour: &mut [[u8; 3]], shader: &Shader, p: &OutlineParams) {
     let (w, h) = (g.width, g.height);
     let mask = dilate(edge_mask(g, p), w, h, p.radius);
-    let cover = soften(&mask, w, h);
+    let tmp = tent_rows(&mask, w);
     let line: Vec<Vec3> = (0..=255u8).map(|o| shader.base(o) * p.darken).collect();
     colour.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let (u, d) = (y.saturating_sub(1), (y + 1).min(h - 1));
         for (x, c) in row.iter_mut().enumerate() {
-            let i = y * w + x;
-            let k = cover[i];
-            if k > 0.0 {
+            // Vertical [1 2 1] on the horizontal tent; a lone line sums to 255·4 at its
+            // centre, which is full coverage.
+            let v = tmp[u * w + x] + 2.0 * tmp[y * w + x] + tmp[d * w + x];
+            if v > 0.0 {
+                let k = (v / (255.0 * 4.0)).min(1.0);
                 blend(c, line[usize::from(line_object(&mask, w, h, x, y))], k);
             }
         }
