@@ -11,18 +11,41 @@ use toonwater::engine::render::{Camera, NamedView, Style, encode_png, render_fra
 fn bench_render(c: &mut Criterion) {
     // 548 × 274 surface cells: 150k quads, 300k triangles on top.
     let f = synthetic::dam_break(548, 0.45);
-    assert!(f.mesh.triangle_count() > 290_000, "{}", f.mesh.triangle_count());
-    let camera = Camera::named(NamedView::ThreeQuarter, f.scene.domain_min, f.scene.domain_max, 1280, 720);
+    assert!(
+        f.mesh.triangle_count() > 290_000,
+        "{}",
+        f.mesh.triangle_count()
+    );
+    let camera = Camera::named(
+        NamedView::ThreeQuarter,
+        f.scene.domain_min,
+        f.scene.domain_max,
+        1280,
+        720,
+    );
     let style = Style::default();
-    let frame = || render_frame(&f.mesh, &f.particles, &f.scene, &camera, &style, REST_DENSITY);
+    let frame = || {
+        render_frame(
+            &f.mesh,
+            &f.particles,
+            &f.scene,
+            &camera,
+            &style,
+            REST_DENSITY,
+        )
+    };
     let image = frame().expect("renders");
     let mut group = c.benchmark_group("render");
     group.sample_size(30);
     group.bench_function("dam_break_300k_tris_1280x720_png", |b| {
         b.iter(|| encode_png(&frame().expect("renders")).expect("png"))
     });
-    group.bench_function("render_only_1280x720", |b| b.iter(|| black_box(frame().expect("renders"))));
-    group.bench_function("png_only_1280x720", |b| b.iter(|| encode_png(black_box(&image)).expect("png")));
+    group.bench_function("render_only_1280x720", |b| {
+        b.iter(|| black_box(frame().expect("renders")))
+    });
+    group.bench_function("png_only_1280x720", |b| {
+        b.iter(|| encode_png(black_box(&image)).expect("png"))
+    });
     group.finish();
 }
 

@@ -258,7 +258,10 @@ mod tests {
             for i in 0..8 {
                 let corner = Vec3::new((i & 1) as f32 * 2.0, (i >> 1 & 1) as f32, (i >> 2) as f32);
                 let (s, _) = view.project(corner).expect("in front");
-                assert!(s.x > -1.0 && s.x < 641.0 && s.y > -1.0 && s.y < 361.0, "{v:?} {s}");
+                assert!(
+                    s.x > -1.0 && s.x < 641.0 && s.y > -1.0 && s.y < 361.0,
+                    "{v:?} {s}"
+                );
             }
         }
     }

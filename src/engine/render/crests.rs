@@ -38,7 +38,13 @@ fn crest_alpha(a: &Anchor, crest_speed: f32) -> f32 {
 }
 
 /// The discs of the crests on `anchors`, appended to `out`.
-pub(crate) fn crest_discs(anchors: &[Anchor], view: &View, style: &Style, extent: f32, out: &mut Vec<Disc>) {
+pub(crate) fn crest_discs(
+    anchors: &[Anchor],
+    view: &View,
+    style: &Style,
+    extent: f32,
+    out: &mut Vec<Disc>,
+) {
     let s = style.seed;
     for a in anchors {
         if unit(s, a.id, SALT) >= style.crest_density {
@@ -51,10 +57,18 @@ pub(crate) fn crest_discs(anchors: &[Anchor], view: &View, style: &Style, extent
         let px_per_m = view.focal_px / a.depth;
         let width = style.crest_size * extent * range(s, a.id, SALT + 1, 0.7, 1.3) * px_per_m;
         // Which way the crest faces on screen: the screen direction of the flow.
-        let ahead = view.project(a.surface + a.velocity * 0.05).map(|(p, _)| p.x - a.screen.x);
+        let ahead = view
+            .project(a.surface + a.velocity * 0.05)
+            .map(|(p, _)| p.x - a.screen.x);
         let facing = match ahead {
             Some(dx) if dx.abs() > 0.5 => dx.signum(),
-            _ => if unit(s, a.id, SALT + 2) < 0.5 { -1.0 } else { 1.0 },
+            _ => {
+                if unit(s, a.id, SALT + 2) < 0.5 {
+                    -1.0
+                } else {
+                    1.0
+                }
+            }
         };
         // Fade in by growing, mostly: a faint outlined blob reads as a grey ghost.
         let (grow, alpha) = (alpha.sqrt(), (2.0 * alpha).min(1.0));
@@ -62,7 +76,12 @@ pub(crate) fn crest_discs(anchors: &[Anchor], view: &View, style: &Style, extent
         let big_b = width * range(s, a.id, SALT + 3, 0.15, 0.22);
         let skeletons = [
             (big_a, big_b, Vec2::ZERO, (0.06, 0.12)),
-            (0.75 * big_a, 0.55 * big_b, Vec2::new(0.0, 0.6 * big_b), (0.05, 0.08)),
+            (
+                0.75 * big_a,
+                0.55 * big_b,
+                Vec2::new(0.0, 0.6 * big_b),
+                (0.05, 0.08),
+            ),
         ];
         for (c, (ca, cb, offset, (r0, r1))) in skeletons.into_iter().enumerate() {
             for k in 0..CIRCLES {
@@ -91,10 +110,16 @@ mod tests {
         let pts: Vec<Vec2> = (0..CIRCLES).map(|k| cycloid_point(a, b, k)).collect();
         let mid = pts[(CIRCLES / 2) as usize];
         // The cusp (θ = 0) is the highest point, y = −B on screen, leaned forward by 2B·LEAN.
-        assert!((mid - Vec2::new(LEAN * 2.0 * b, -b)).length() < 1e-4, "{mid}");
+        assert!(
+            (mid - Vec2::new(LEAN * 2.0 * b, -b)).length() < 1e-4,
+            "{mid}"
+        );
         assert!(pts.iter().all(|p| p.y >= mid.y - 1e-4));
         // Ends at θ = ±π: x = ±Aπ, y = +B (down on screen).
         let end = pts[(CIRCLES - 1) as usize];
-        assert!((end - Vec2::new(a * std::f32::consts::PI, b)).length() < 1e-3, "{end}");
+        assert!(
+            (end - Vec2::new(a * std::f32::consts::PI, b)).length() < 1e-3,
+            "{end}"
+        );
     }
 }

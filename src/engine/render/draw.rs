@@ -87,7 +87,13 @@ fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> (f32, f32) {
 }
 
 /// Draws a tapered polyline of `colour` at opacity `alpha`.
-pub(crate) fn stroke(canvas: &mut Canvas<'_>, pts: &[StrokePoint], colour: Vec3, alpha: f32, test: DepthTest) {
+pub(crate) fn stroke(
+    canvas: &mut Canvas<'_>,
+    pts: &[StrokePoint],
+    colour: Vec3,
+    alpha: f32,
+    test: DepthTest,
+) {
     let (w, h) = (canvas.g.width, canvas.g.height);
     let pad = pts.iter().map(|p| p.half).fold(0.0, f32::max) + 1.0;
     let lo = pts.iter().fold(Vec2::INFINITY, |m, p| m.min(p.s)) - pad;
@@ -139,7 +145,14 @@ pub(crate) struct Disc {
 
 /// Outlined unions of discs: every disc's ring is painted under every disc's fill, so
 /// touching discs merge into one cloud with one outline.
-pub(crate) fn blobs(canvas: &mut Canvas<'_>, discs: &[Disc], ring: f32, fill: Vec3, line: Vec3, test: DepthTest) {
+pub(crate) fn blobs(
+    canvas: &mut Canvas<'_>,
+    discs: &[Disc],
+    ring: f32,
+    fill: Vec3,
+    line: Vec3,
+    test: DepthTest,
+) {
     let (w, h) = (canvas.g.width, canvas.g.height);
     let mut boxes = Vec::with_capacity(discs.len());
     let (mut lo, mut hi) = (Vec2::INFINITY, Vec2::NEG_INFINITY);
@@ -160,7 +173,8 @@ pub(crate) fn blobs(canvas: &mut Canvas<'_>, discs: &[Disc], ring: f32, fill: Ve
     };
     let bw = bx1 - bx0;
     let n = bw * (by1 - by0);
-    let (mut fill_k, mut ring_k, mut depth) = (vec![0f32; n], vec![0f32; n], vec![f32::INFINITY; n]);
+    let (mut fill_k, mut ring_k, mut depth) =
+        (vec![0f32; n], vec![0f32; n], vec![f32::INFINITY; n]);
     for (d, b) in discs.iter().zip(&boxes) {
         let Some((x0, y0, x1, y1)) = *b else { continue };
         for y in y0..y1 {

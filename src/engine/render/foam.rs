@@ -38,7 +38,15 @@ pub(crate) fn foam_discs(
             // Grow in more than fade in: faint outlined blobs read as grey ghosts.
             let r = (alpha.sqrt() * radius * view.focal_px / w).max(1.0);
             let alpha = (2.0 * alpha).min(1.0);
-            Some((p.id[i], Disc { c, r, depth: w - radius, alpha }))
+            Some((
+                p.id[i],
+                Disc {
+                    c,
+                    r,
+                    depth: w - radius,
+                    alpha,
+                },
+            ))
         })
         .collect();
     discs.sort_by_key(|d| d.0);

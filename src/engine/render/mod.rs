@@ -125,38 +125,68 @@ impl RenderScene {
     pub fn validate(&self) -> Result<(), RenderError> {
         let size = self.domain_max - self.domain_min;
         if !(self.domain_min.is_finite() && size.is_finite() && size.min_element() > 0.0) {
-            return Err(RenderError::Scene("domain_max must exceed domain_min on every axis".into()));
+            return Err(RenderError::Scene(
+                "domain_max must exceed domain_min on every axis".into(),
+            ));
         }
         if !(self.particle_spacing.is_finite() && self.particle_spacing > 0.0) {
-            return Err(RenderError::Scene("particle_spacing must be positive".into()));
+            return Err(RenderError::Scene(
+                "particle_spacing must be positive".into(),
+            ));
         }
         for (i, o) in self.obstacles.iter().enumerate() {
             let ok = match *o {
-                ObstacleShape::Box { min, max } => min.is_finite() && (max - min).min_element() > 0.0,
+                ObstacleShape::Box { min, max } => {
+                    min.is_finite() && (max - min).min_element() > 0.0
+                }
                 ObstacleShape::Sphere { center, radius } => center.is_finite() && radius > 0.0,
             };
             if !ok {
-                return Err(RenderError::Scene(format!("obstacles[{i}] is empty or not finite")));
+                return Err(RenderError::Scene(format!(
+                    "obstacles[{i}] is empty or not finite"
+                )));
             }
         }
         Ok(())
     }
 }
 
-fn validate_inputs(mesh: &Mesh, particles: &Particles, rest_density: f32) -> Result<(), RenderError> {
+fn validate_inputs(
+    mesh: &Mesh,
+    particles: &Particles,
+    rest_density: f32,
+) -> Result<(), RenderError> {
     let nv = mesh.positions.len();
     if mesh.normals.len() != nv {
-        return Err(RenderError::Mesh(format!("{} normals for {nv} positions", mesh.normals.len())));
+        return Err(RenderError::Mesh(format!(
+            "{} normals for {nv} positions",
+            mesh.normals.len()
+        )));
     }
-    if let Some(t) = mesh.indices.iter().position(|t| t.iter().any(|&i| i as usize >= nv)) {
-        return Err(RenderError::Mesh(format!("triangle {t} indexes past {nv} vertices")));
+    if let Some(t) = mesh
+        .indices
+        .iter()
+        .position(|t| t.iter().any(|&i| i as usize >= nv))
+    {
+        return Err(RenderError::Mesh(format!(
+            "triangle {t} indexes past {nv} vertices"
+        )));
     }
     let n = particles.position.len();
-    if [particles.velocity.len(), particles.density.len(), particles.id.len()] != [n; 3] {
-        return Err(RenderError::Particles("position, velocity, density and id lengths differ".into()));
+    if [
+        particles.velocity.len(),
+        particles.density.len(),
+        particles.id.len(),
+    ] != [n; 3]
+    {
+        return Err(RenderError::Particles(
+            "position, velocity, density and id lengths differ".into(),
+        ));
     }
     if !(rest_density.is_finite() && rest_density > 0.0) {
-        return Err(RenderError::Particles(format!("rest density must be positive, got {rest_density}")));
+        return Err(RenderError::Particles(format!(
+            "rest density must be positive, got {rest_density}"
+        )));
     }
     Ok(())
 }
@@ -223,7 +253,10 @@ fn render_passes(
     let mut colour = shade::shade(&g, &view, &shader);
 
     let anchors = anchor::surface_anchors(particles, &g, &view, tolerance);
-    let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
+    let mut canvas = draw::Canvas {
+        colour: &mut colour,
+        g: &g,
+    };
     if style.ripples {
         ripples::draw_ripples(&mut canvas, &anchors, &view, style, extent, tolerance);
     }
@@ -235,14 +268,27 @@ fn render_passes(
         crests::crest_discs(&anchors, &view, style, extent, &mut discs);
     }
     if style.foam {
-        foam::foam_discs(particles, &view, style, scene.particle_spacing, rest_density, &mut discs);
+        foam::foam_discs(
+            particles,
+            &view,
+            style,
+            scene.particle_spacing,
+            rest_density,
+            &mut discs,
+        );
     }
     if !discs.is_empty() {
         let line = shader.base(raster::object::WATER) * style.outline_darken;
         let ring = (0.75 * style.outline_width).max(1.0);
         let fill = style::rgb(style.palette.foam);
-        let test = draw::DepthTest { tolerance, water_only: false };
-        let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
+        let test = draw::DepthTest {
+            tolerance,
+            water_only: false,
+        };
+        let mut canvas = draw::Canvas {
+            colour: &mut colour,
+            g: &g,
+        };
         draw::blobs(&mut canvas, &discs, ring, fill, line, test);
     }
     Ok((colour, g))
@@ -251,5 +297,6 @@ fn render_passes(
 /// The painted frame as an image (a move, not a copy).
 fn to_image(colour: Vec<[u8; 3]>, width: u32, height: u32) -> RgbImage {
     // The buffer is exactly width·height pixels by construction.
-    RgbImage::from_raw(width, height, colour.into_flattened()).unwrap_or_else(|| RgbImage::new(width, height))
+    RgbImage::from_raw(width, height, colour.into_flattened())
+        .unwrap_or_else(|| RgbImage::new(width, height))
 }

@@ -61,7 +61,9 @@ fn edge_row(g: &GBuffer, depth: &[f32], p: &OutlineParams, y: usize, row: &mut [
         // nearer side is marked, and both sides where the depths nearly agree (a contact),
         // so the line does not break up where the nearer side alternates.
         let near = inv_w[i] / (1.0 - CONTACT_DEPTH);
-        let contact = [l, r, u, d].iter().any(|&q| obj[q] != o && near >= inv_w[q]);
+        let contact = [l, r, u, d]
+            .iter()
+            .any(|&q| obj[q] != o && near >= inv_w[q]);
         // Silhouettes within one object: the depth curves sharply away from this pixel.
         let di = depth[i];
         let curve = |a: usize, b: usize| {
@@ -113,16 +115,18 @@ fn dilate(mask: Vec<u16>, w: usize, h: usize, radius: usize) -> Vec<u16> {
 fn tent_rows(mask: &[u16], w: usize) -> Vec<f32> {
     let s = |v: u16| f32::from(v >> 8);
     let mut tmp = vec![0f32; mask.len()];
-    tmp.par_chunks_mut(w).zip(mask.par_chunks(w)).for_each(|(row, m)| {
-        if m.iter().all(|&v| v == 0) {
-            return;
-        }
-        for (x, t) in row.iter_mut().enumerate() {
-            let l = s(m[x.saturating_sub(1)]);
-            let r = s(m[(x + 1).min(w - 1)]);
-            *t = l + 2.0 * s(m[x]) + r;
-        }
-    });
+    tmp.par_chunks_mut(w)
+        .zip(mask.par_chunks(w))
+        .for_each(|(row, m)| {
+            if m.iter().all(|&v| v == 0) {
+                return;
+            }
+            for (x, t) in row.iter_mut().enumerate() {
+                let l = s(m[x.saturating_sub(1)]);
+                let r = s(m[(x + 1).min(w - 1)]);
+                *t = l + 2.0 * s(m[x]) + r;
+            }
+        });
     tmp
 }
 
@@ -139,7 +143,12 @@ fn line_object(mask: &[u16], w: usize, h: usize, x: usize, y: usize) -> u8 {
 }
 
 /// Darkens outline pixels of `colour` in place.
-pub(crate) fn draw_outlines(g: &GBuffer, colour: &mut [[u8; 3]], shader: &Shader, p: &OutlineParams) {
+pub(crate) fn draw_outlines(
+    g: &GBuffer,
+    colour: &mut [[u8; 3]],
+    shader: &Shader,
+    p: &OutlineParams,
+) {
     let (w, h) = (g.width, g.height);
     let mask = dilate(edge_mask(g, p), w, h, p.radius);
     let tmp = tent_rows(&mask, w);

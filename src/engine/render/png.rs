@@ -12,10 +12,18 @@ pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>, RenderError> {
 }
 
 /// Encodes a frame as PNG with the given compression.
-pub fn encode_png_with(image: &RgbImage, compression: CompressionType) -> Result<Vec<u8>, RenderError> {
+pub fn encode_png_with(
+    image: &RgbImage,
+    compression: CompressionType,
+) -> Result<Vec<u8>, RenderError> {
     let mut out = Vec::with_capacity(image.as_raw().len() / 8);
     PngEncoder::new_with_quality(&mut out, compression, FilterType::Adaptive)
-        .write_image(image.as_raw(), image.width(), image.height(), ExtendedColorType::Rgb8)
+        .write_image(
+            image.as_raw(),
+            image.width(),
+            image.height(),
+            ExtendedColorType::Rgb8,
+        )
         .map_err(|e| RenderError::Png(e.to_string()))?;
     Ok(out)
 }

@@ -98,7 +98,13 @@ impl Edges {
             // going right, a left edge goes up. Pixels exactly on other edges are left out,
             // so a pixel on a shared edge belongs to exactly one triangle.
             let top_left = (dy == 0 && dx > 0) || dy < 0;
-            (dx, dy, a.x as i64, a.y as i64, if top_left { 0 } else { -1 })
+            (
+                dx,
+                dy,
+                a.x as i64,
+                a.y as i64,
+                if top_left { 0 } else { -1 },
+            )
         };
         Edges {
             e: [edge(0, 1), edge(1, 2), edge(2, 0)],
@@ -120,12 +126,20 @@ impl Edges {
 
     /// Change of each edge value for one pixel step right.
     fn step_x(&self) -> [i64; 3] {
-        [-self.e[0].1 << SUB_BITS, -self.e[1].1 << SUB_BITS, -self.e[2].1 << SUB_BITS]
+        [
+            -self.e[0].1 << SUB_BITS,
+            -self.e[1].1 << SUB_BITS,
+            -self.e[2].1 << SUB_BITS,
+        ]
     }
 
     /// Change of each edge value for one pixel step down.
     fn step_y(&self) -> [i64; 3] {
-        [self.e[0].0 << SUB_BITS, self.e[1].0 << SUB_BITS, self.e[2].0 << SUB_BITS]
+        [
+            self.e[0].0 << SUB_BITS,
+            self.e[1].0 << SUB_BITS,
+            self.e[2].0 << SUB_BITS,
+        ]
     }
 }
 

@@ -90,8 +90,13 @@ mod tests {
             assert!(naive.object.iter().filter(|&&o| o != 0).count() > 1000);
             for threads in [1, 3] {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
-                let fast = pool.expect("pool").install(|| rasterize(&tris, w as usize, h as usize));
-                assert!(fast == naive, "seed {seed}, {threads} threads: buffers differ");
+                let fast = pool
+                    .expect("pool")
+                    .install(|| rasterize(&tris, w as usize, h as usize));
+                assert!(
+                    fast == naive,
+                    "seed {seed}, {threads} threads: buffers differ"
+                );
             }
         }
     }

@@ -120,7 +120,11 @@ mod tests {
     fn ripple_follows_the_paper_formula() {
         let style = Style::default();
         let shape = RippleShape::draw(&style, 77, 1.0);
-        assert_eq!(shape, RippleShape::draw(&style, 77, 1.0), "draws are keyed by id");
+        assert_eq!(
+            shape,
+            RippleShape::draw(&style, 77, 1.0),
+            "draws are keyed by id"
+        );
         assert_ne!(shape, RippleShape::draw(&style, 78, 1.0));
         let [lo, hi] = style.ripple_length;
         assert!((lo..hi).contains(&shape.length));
@@ -131,7 +135,10 @@ mod tests {
             let x = p.dot(t) + 0.5 * shape.length;
             let y = shape.amplitude * (shape.omega * x + shape.phase).sin();
             assert!((p.dot(b) - y).abs() < 1e-5, "point {k} off the sine");
-            assert!((-1e-5..=shape.length + 1e-5).contains(&x), "point {k} off the stroke");
+            assert!(
+                (-1e-5..=shape.length + 1e-5).contains(&x),
+                "point {k} off the stroke"
+            );
         }
     }
 }

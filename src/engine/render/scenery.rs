@@ -103,7 +103,13 @@ pub fn build(scene: &RenderScene) -> SceneryMesh {
     let w = object::WALL;
     // Face order: floor, −x, +x, −y, +y, lid.
     let tank = [object::FLOOR, w, w + 1, w + 2, w + 3, w + 4];
-    m.cuboid(scene.domain_min, scene.domain_max, true, tank, scene.open_top);
+    m.cuboid(
+        scene.domain_min,
+        scene.domain_max,
+        true,
+        tank,
+        scene.open_top,
+    );
     for (i, o) in scene.obstacles.iter().enumerate() {
         let id = obstacle_id(i);
         match *o {

@@ -89,7 +89,12 @@ pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<TriChunk> {
                 if inside_guard(view, c) {
                     snap(view, CVert { c, n })
                 } else {
-                    RVert { x: 0, y: 0, inv_w: -1.0, n }
+                    RVert {
+                        x: 0,
+                        y: 0,
+                        inv_w: -1.0,
+                        n,
+                    }
                 }
             })
             .collect();
@@ -100,8 +105,16 @@ pub fn setup(view: &View, parts: &[Part<'_>]) -> Vec<TriChunk> {
             .map(|(k, tris)| {
                 let mut local = Vec::with_capacity(tris.len());
                 for (j, t) in tris.iter().enumerate() {
-                    let object = part.objects[if part.objects.len() == 1 { 0 } else { k * CHUNK + j }];
-                    let v = [verts[t[0] as usize], verts[t[1] as usize], verts[t[2] as usize]];
+                    let object = part.objects[if part.objects.len() == 1 {
+                        0
+                    } else {
+                        k * CHUNK + j
+                    }];
+                    let v = [
+                        verts[t[0] as usize],
+                        verts[t[1] as usize],
+                        verts[t[2] as usize],
+                    ];
                     if v[0].inv_w > 0.0 && v[1].inv_w > 0.0 && v[2].inv_w > 0.0 {
                         emit(view, v, object, part, &mut local);
                     } else {

@@ -119,17 +119,19 @@ impl Shader {
 /// Shades every pixel of `g`: 8-bit sRGB, row-major.
 pub(crate) fn shade(g: &GBuffer, view: &View, shader: &Shader) -> Vec<[u8; 3]> {
     let mut out = vec![[0u8; 3]; g.width * g.height];
-    out.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
-        let sy = y as f32 + 0.5;
-        let background = pack(shader.bg_top.lerp(shader.bg_bottom, sy / g.height as f32));
-        let objects = &g.object[y * g.width..(y + 1) * g.width];
-        for (x, (c, &o)) in row.iter_mut().zip(objects).enumerate() {
-            *c = if o == object::NONE {
-                background
-            } else {
-                pack(shader.pixel(g, view, y * g.width + x, Vec2::new(x as f32 + 0.5, sy)))
-            };
-        }
-    });
+    out.par_chunks_mut(g.width)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let sy = y as f32 + 0.5;
+            let background = pack(shader.bg_top.lerp(shader.bg_bottom, sy / g.height as f32));
+            let objects = &g.object[y * g.width..(y + 1) * g.width];
+            for (x, (c, &o)) in row.iter_mut().zip(objects).enumerate() {
+                *c = if o == object::NONE {
+                    background
+                } else {
+                    pack(shader.pixel(g, view, y * g.width + x, Vec2::new(x as f32 + 0.5, sy)))
+                };
+            }
+        });
     out
 }

@@ -164,8 +164,7 @@ fn in_range(field: &'static str, v: f32, lo: f32, hi: f32) -> Result<(), RenderE
 impl Style {
     /// Parses a style from JSON; unknown fields are refused, missing ones take defaults.
     pub fn from_json(text: &str) -> Result<Style, RenderError> {
-        let style: Style =
-            serde_json::from_str(text).map_err(|e| bad("style", e.to_string()))?;
+        let style: Style = serde_json::from_str(text).map_err(|e| bad("style", e.to_string()))?;
         style.validate()?;
         Ok(style)
     }
@@ -174,7 +173,10 @@ impl Style {
     pub fn validate(&self) -> Result<(), RenderError> {
         let bands = self.palette.water.len();
         if !(2..=4).contains(&bands) {
-            return Err(bad("palette.water", format!("needs 2 to 4 colours, got {bands}")));
+            return Err(bad(
+                "palette.water",
+                format!("needs 2 to 4 colours, got {bands}"),
+            ));
         }
         let t = &self.band_thresholds;
         if t.len() + 1 != bands || t.windows(2).any(|w| w[0] >= w[1]) {

@@ -3,8 +3,8 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::engine::mesh::Mesh;
 use super::{ObstacleShape, RenderScene};
+use crate::engine::mesh::Mesh;
 use crate::engine::sim::Particles;
 
 /// Builds closed meshes one piece at a time.
@@ -66,13 +66,24 @@ pub fn heightfield_slab(
     ring.extend((0..nx).map(|i| (nx - i, ny)));
     ring.extend((0..ny).map(|j| (0, ny - j)));
     for k in 0..ring.len() {
-        let (p, q) = (at(ring[k].0, ring[k].1), at(ring[(k + 1) % ring.len()].0, ring[(k + 1) % ring.len()].1));
+        let (p, q) = (
+            at(ring[k].0, ring[k].1),
+            at(ring[(k + 1) % ring.len()].0, ring[(k + 1) % ring.len()].1),
+        );
         let n = (q - p).cross(Vec3::Z).normalize_or_zero();
         let (pb, qb) = (p.with_z(bottom), q.with_z(bottom));
         b.quad([pb, qb, q, p], n);
     }
     let (lo, hi) = (min.extend(bottom), max.extend(bottom));
-    b.quad([lo, Vec3::new(lo.x, hi.y, bottom), hi, Vec3::new(hi.x, lo.y, bottom)], -Vec3::Z);
+    b.quad(
+        [
+            lo,
+            Vec3::new(lo.x, hi.y, bottom),
+            hi,
+            Vec3::new(hi.x, lo.y, bottom),
+        ],
+        -Vec3::Z,
+    );
     b.mesh
 }
 
@@ -80,18 +91,43 @@ pub fn heightfield_slab(
 pub fn icosphere(center: Vec3, radius: f32, subdivisions: u32) -> Mesh {
     let t = (1.0 + 5f32.sqrt()) / 2.0;
     let mut dirs: Vec<Vec3> = [
-        (-1.0, t, 0.0), (1.0, t, 0.0), (-1.0, -t, 0.0), (1.0, -t, 0.0),
-        (0.0, -1.0, t), (0.0, 1.0, t), (0.0, -1.0, -t), (0.0, 1.0, -t),
-        (t, 0.0, -1.0), (t, 0.0, 1.0), (-t, 0.0, -1.0), (-t, 0.0, 1.0),
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
     ]
     .iter()
     .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
     .collect();
     let mut faces: Vec<[u32; 3]> = vec![
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-        [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-        [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-        [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
     ];
     for _ in 0..subdivisions {
         let mut mid = std::collections::HashMap::new();
@@ -103,7 +139,12 @@ pub fn icosphere(center: Vec3, radius: f32, subdivisions: u32) -> Mesh {
                     dirs.len() as u32 - 1
                 })
             });
-            next.extend([[f[0], m[0], m[2]], [f[1], m[1], m[0]], [f[2], m[2], m[1]], m]);
+            next.extend([
+                [f[0], m[0], m[2]],
+                [f[1], m[1], m[0]],
+                [f[2], m[2], m[1]],
+                m,
+            ]);
         }
         faces = next;
     }
@@ -174,10 +215,19 @@ pub fn calm_tank(cells: u32, phase: f32) -> SyntheticFrame {
     let h = move |x: f32, y: f32| 0.22 + 0.002 * (x * 17.0 + phase).sin() * (y * 11.0).cos();
     let mesh = heightfield_slab(Vec2::ZERO, Vec2::new(1.0, 0.5), 0.0, cells, cells / 2, h);
     let spacing = 0.02;
-    let particles = lattice_particles(Vec3::ZERO, Vec3::new(1.0, 0.5, 0.3), spacing, REST_DENSITY, h, |p| {
-        Vec3::new(0.03 * (p.y * 9.0).sin(), 0.03 * (p.x * 7.0).cos(), 0.0)
-    });
-    SyntheticFrame { mesh, particles, scene: tank(spacing, Vec::new()) }
+    let particles = lattice_particles(
+        Vec3::ZERO,
+        Vec3::new(1.0, 0.5, 0.3),
+        spacing,
+        REST_DENSITY,
+        h,
+        |p| Vec3::new(0.03 * (p.y * 9.0).sin(), 0.03 * (p.x * 7.0).cos(), 0.0),
+    );
+    SyntheticFrame {
+        mesh,
+        particles,
+        scene: tank(spacing, Vec::new()),
+    }
 }
 
 /// Surface of a dam-break surge at time parameter `t` in [0, 1]: the column collapsing from
@@ -198,52 +248,90 @@ pub fn dam_break(cells: u32, t: f32) -> SyntheticFrame {
     let mesh = heightfield_slab(Vec2::ZERO, Vec2::new(1.0, 0.5), 0.0, cells, cells / 2, h);
     let spacing = 0.015;
     let front = 0.25 + 0.6 * t;
-    let mut particles = lattice_particles(Vec3::ZERO, Vec3::new(1.0, 0.5, 0.45), spacing, REST_DENSITY, h, |p| {
-        let near = (-((p.x - front) / 0.15).powi(2)).exp();
-        Vec3::new(0.3 + 2.2 * near, 0.0, 0.8 * near * (p.z / 0.2))
-    });
+    let mut particles = lattice_particles(
+        Vec3::ZERO,
+        Vec3::new(1.0, 0.5, 0.45),
+        spacing,
+        REST_DENSITY,
+        h,
+        |p| {
+            let near = (-((p.x - front) / 0.15).powi(2)).exp();
+            Vec3::new(0.3 + 2.2 * near, 0.0, 0.8 * near * (p.z / 0.2))
+        },
+    );
     // Spray: isolated particles flung ahead of and above the front, low density.
     for k in 0..140u32 {
         let u = |i: u32| super::hash::unit(9, k, i);
-        let pos = Vec3::new(front - 0.05 + 0.12 * u(0), 0.02 + 0.46 * u(1), 0.08 + 0.12 * u(2));
+        let pos = Vec3::new(
+            front - 0.05 + 0.12 * u(0),
+            0.02 + 0.46 * u(1),
+            0.08 + 0.12 * u(2),
+        );
         particles.id.push(1_000_000 + k);
         particles.position.push(pos);
         particles.velocity.push(Vec3::new(2.0, 0.0, 0.5));
         particles.density.push(REST_DENSITY * 0.3 * u(3));
     }
-    let obstacles = vec![ObstacleShape::Box { min: Vec3::new(0.78, 0.3, 0.0), max: Vec3::new(0.86, 0.38, 0.12) }];
-    SyntheticFrame { mesh, particles, scene: tank(spacing, obstacles) }
+    let obstacles = vec![ObstacleShape::Box {
+        min: Vec3::new(0.78, 0.3, 0.0),
+        max: Vec3::new(0.86, 0.38, 0.12),
+    }];
+    SyntheticFrame {
+        mesh,
+        particles,
+        scene: tank(spacing, obstacles),
+    }
 }
 
 /// A drop falling into a calm pool: an icosphere above a slab, with a ring of splash.
 pub fn drop(cells: u32) -> SyntheticFrame {
     let h = |x: f32, y: f32| {
         let r = ((x - 0.5).powi(2) + (y - 0.25).powi(2)).sqrt();
-        0.15 + 0.02 * (-(r / 0.05).powi(2)).exp() - 0.012 * (r * 40.0).cos() * (-(r / 0.15).powi(2)).exp()
+        0.15 + 0.02 * (-(r / 0.05).powi(2)).exp()
+            - 0.012 * (r * 40.0).cos() * (-(r / 0.15).powi(2)).exp()
     };
     let mut mesh = heightfield_slab(Vec2::ZERO, Vec2::new(1.0, 0.5), 0.0, cells, cells / 2, h);
     let ball = icosphere(Vec3::new(0.5, 0.25, 0.33), 0.045, 3);
     let base = mesh.positions.len() as u32;
     mesh.positions.extend(ball.positions);
     mesh.normals.extend(ball.normals);
-    mesh.indices.extend(ball.indices.iter().map(|t| t.map(|i| i + base)));
+    mesh.indices
+        .extend(ball.indices.iter().map(|t| t.map(|i| i + base)));
     let spacing = 0.015;
-    let mut particles = lattice_particles(Vec3::ZERO, Vec3::new(1.0, 0.5, 0.2), spacing, REST_DENSITY, h, |p| {
-        let d = Vec2::new(p.x - 0.5, p.y - 0.25);
-        let r = d.length().max(1e-3);
-        let v = 1.2 * (-((r - 0.06) / 0.03).powi(2)).exp();
-        (d / r * v).extend(v)
-    });
+    let mut particles = lattice_particles(
+        Vec3::ZERO,
+        Vec3::new(1.0, 0.5, 0.2),
+        spacing,
+        REST_DENSITY,
+        h,
+        |p| {
+            let d = Vec2::new(p.x - 0.5, p.y - 0.25);
+            let r = d.length().max(1e-3);
+            let v = 1.2 * (-((r - 0.06) / 0.03).powi(2)).exp();
+            (d / r * v).extend(v)
+        },
+    );
     for k in 0..90u32 {
         let a = std::f32::consts::TAU * k as f32 / 90.0;
         let r = 0.07 + 0.03 * super::hash::unit(5, k, 0);
         particles.id.push(1_000_000 + k);
-        particles.position.push(Vec3::new(0.5 + r * a.cos(), 0.25 + r * a.sin(), 0.17 + 0.05 * super::hash::unit(5, k, 1)));
+        particles.position.push(Vec3::new(
+            0.5 + r * a.cos(),
+            0.25 + r * a.sin(),
+            0.17 + 0.05 * super::hash::unit(5, k, 1),
+        ));
         particles.velocity.push(Vec3::new(a.cos(), a.sin(), 1.5));
         particles.density.push(REST_DENSITY * 0.2);
     }
-    let obstacles = vec![ObstacleShape::Sphere { center: Vec3::new(0.2, 0.3, 0.1), radius: 0.07 }];
-    SyntheticFrame { mesh, particles, scene: tank(spacing, obstacles) }
+    let obstacles = vec![ObstacleShape::Sphere {
+        center: Vec3::new(0.2, 0.3, 0.1),
+        radius: 0.07,
+    }];
+    SyntheticFrame {
+        mesh,
+        particles,
+        scene: tank(spacing, obstacles),
+    }
 }
 
 #[cfg(test)]
@@ -254,7 +342,10 @@ mod tests {
         for t in &m.indices {
             let [a, b, c] = t.map(|i| m.positions[i as usize]);
             let n = m.normals[t[0] as usize];
-            assert!((b - a).cross(c - a).dot(n) > 0.0, "triangle {t:?} winds inward");
+            assert!(
+                (b - a).cross(c - a).dot(n) > 0.0,
+                "triangle {t:?} winds inward"
+            );
         }
     }
 

@@ -34,7 +34,9 @@ fn differing(a: &RgbImage, b: &RgbImage, threshold: u8) -> Vec<(u32, u32)> {
 }
 
 fn centroid(px: &[(u32, u32)]) -> Vec2 {
-    let sum = px.iter().fold(Vec2::ZERO, |s, &(x, y)| s + Vec2::new(x as f32, y as f32));
+    let sum = px
+        .iter()
+        .fold(Vec2::ZERO, |s, &(x, y)| s + Vec2::new(x as f32, y as f32));
     sum / px.len().max(1) as f32
 }
 
@@ -43,8 +45,10 @@ fn png_is_byte_identical_at_1_and_2_threads_and_across_runs() {
     let f = synthetic::dam_break(120, 0.45);
     let style = Style::default();
     let png = |threads| {
-        in_pool(threads, || encode_png(&render(&f, NamedView::ThreeQuarter, 320, 180, &style)))
-            .expect("png")
+        in_pool(threads, || {
+            encode_png(&render(&f, NamedView::ThreeQuarter, 320, 180, &style))
+        })
+        .expect("png")
     };
     let one = png(1);
     assert!(one == png(2), "1 and 2 threads differ");
@@ -89,9 +93,29 @@ fn resting_tank_frames_1_60_s_apart_differ_in_under_half_a_percent_of_pixels() {
     for (p, v) in b.particles.position.iter_mut().zip(&b.particles.velocity) {
         *p += *v * dt;
     }
-    let (ia, ib) = (render(&a, NamedView::Front, 640, 360, &style), render(&b, NamedView::Front, 640, 360, &style));
-    let ripple_pixels = differing(&ia, &render(&a, NamedView::Front, 640, 360, &Style { ripples: false, ..style.clone() }), 8);
-    assert!(ripple_pixels.len() > 800, "the tank must show ripples: {}", ripple_pixels.len());
+    let (ia, ib) = (
+        render(&a, NamedView::Front, 640, 360, &style),
+        render(&b, NamedView::Front, 640, 360, &style),
+    );
+    let ripple_pixels = differing(
+        &ia,
+        &render(
+            &a,
+            NamedView::Front,
+            640,
+            360,
+            &Style {
+                ripples: false,
+                ..style.clone()
+            },
+        ),
+        8,
+    );
+    assert!(
+        ripple_pixels.len() > 800,
+        "the tank must show ripples: {}",
+        ripple_pixels.len()
+    );
     // "Differ" means visibly: a channel by more than 10% (anti-aliased edges of strokes
     // moving by a fraction of a pixel change by less).
     let changed = differing(&ia, &ib, 25).len() as f32 / (640.0 * 360.0);
@@ -119,9 +143,20 @@ fn stroke_shift(style: &Style, at: Vec3, velocity: Vec3, step: Vec3) -> (Vec2, V
         render(&f, NamedView::Top, 400, 240, style)
     };
     let a = render(&one_anchor(at, velocity), NamedView::Top, 400, 240, style);
-    let b = render(&one_anchor(at + step, velocity), NamedView::Top, 400, 240, style);
+    let b = render(
+        &one_anchor(at + step, velocity),
+        NamedView::Top,
+        400,
+        240,
+        style,
+    );
     let (da, db) = (differing(&bare, &a, 8), differing(&bare, &b, 8));
-    assert!(da.len() > 20 && db.len() > 20, "no stroke drawn: {} {}", da.len(), db.len());
+    assert!(
+        da.len() > 20 && db.len() > 20,
+        "no stroke drawn: {} {}",
+        da.len(),
+        db.len()
+    );
     let view = camera(&one_anchor(at, velocity), NamedView::Top, 400, 240).view();
     let (pa, _) = view.project(at).expect("visible");
     let (pb, _) = view.project(at + step).expect("visible");
@@ -132,23 +167,49 @@ fn stroke_shift(style: &Style, at: Vec3, velocity: Vec3, step: Vec3) -> (Vec2, V
 fn strokes_follow_their_anchor_particles() {
     let at = Vec3::new(0.45, 0.22, 0.21);
     let step = Vec3::new(0.06, -0.04, 0.0);
-    let ripples = Style { ripple_density: 1.0, crests: false, foam: false, ..Style::default() };
+    let ripples = Style {
+        ripple_density: 1.0,
+        crests: false,
+        foam: false,
+        ..Style::default()
+    };
     let (moved, expected) = stroke_shift(&ripples, at, Vec3::ZERO, step);
-    assert!((moved - expected).length() < 1.5, "ripple moved {moved}, anchor {expected}");
-    let crests = Style { crest_density: 1.0, ripples: false, foam: false, ..Style::default() };
+    assert!(
+        (moved - expected).length() < 1.5,
+        "ripple moved {moved}, anchor {expected}"
+    );
+    let crests = Style {
+        crest_density: 1.0,
+        ripples: false,
+        foam: false,
+        ..Style::default()
+    };
     let (moved, expected) = stroke_shift(&crests, at, Vec3::new(2.0, 0.0, 0.5), step);
-    assert!((moved - expected).length() < 1.5, "crest moved {moved}, anchor {expected}");
+    assert!(
+        (moved - expected).length() < 1.5,
+        "crest moved {moved}, anchor {expected}"
+    );
 }
 
 #[test]
 fn strokes_are_hidden_behind_nearer_surfaces() {
-    let style = Style { ripple_density: 1.0, crest_density: 1.0, foam: false, ..Style::default() };
+    let style = Style {
+        ripple_density: 1.0,
+        crest_density: 1.0,
+        foam: false,
+        ..Style::default()
+    };
     let at = Vec3::new(0.45, 0.22, 0.21);
     let mut f = one_anchor(at, Vec3::new(2.0, 0.0, 0.0));
     // A sphere floating beside the anchor hides one end of its strokes from the top.
-    f.scene.obstacles.push(ObstacleShape::Sphere { center: at + Vec3::new(0.04, 0.0, 0.12), radius: 0.025 });
+    f.scene.obstacles.push(ObstacleShape::Sphere {
+        center: at + Vec3::new(0.04, 0.0, 0.12),
+        radius: 0.025,
+    });
     let cam = camera(&f, NamedView::Top, 400, 240);
-    let frame = |f: &SyntheticFrame| render_passes(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY).expect("renders");
+    let frame = |f: &SyntheticFrame| {
+        render_passes(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY).expect("renders")
+    };
     let (with, g) = frame(&f);
     f.particles = Particles::default();
     let (without, _) = frame(&f);
@@ -156,10 +217,16 @@ fn strokes_are_hidden_behind_nearer_surfaces() {
     for (i, (a, b)) in with.iter().zip(&without).enumerate() {
         if (0..3).any(|c| a[c].abs_diff(b[c]) > 5) {
             changed += 1;
-            assert!(g.object[i] < raster::object::OBSTACLE, "stroke drawn over the sphere at pixel {i}");
+            assert!(
+                g.object[i] < raster::object::OBSTACLE,
+                "stroke drawn over the sphere at pixel {i}"
+            );
         }
     }
-    assert!(changed > 50, "strokes must show around the sphere: {changed}");
+    assert!(
+        changed > 50,
+        "strokes must show around the sphere: {changed}"
+    );
 }
 
 /// Golden image of a fixed frame. After an intended change, regenerate with
@@ -167,16 +234,31 @@ fn strokes_are_hidden_behind_nearer_surfaces() {
 /// image, and commit it.
 #[test]
 fn golden_dam_break_three_quarter() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/render_dam_break_three_quarter.png");
-    let img = render(&synthetic::dam_break(120, 0.45), NamedView::ThreeQuarter, 320, 180, &Style::default());
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/golden/render_dam_break_three_quarter.png"
+    );
+    let img = render(
+        &synthetic::dam_break(120, 0.45),
+        NamedView::ThreeQuarter,
+        320,
+        180,
+        &Style::default(),
+    );
     if std::env::var_os("TOONWATER_UPDATE_GOLDEN").is_some() {
         std::fs::write(path, encode_png(&img).expect("png")).expect("write golden");
     }
-    let golden = image::open(path).expect("golden image (see the doc comment to create it)").to_rgb8();
+    let golden = image::open(path)
+        .expect("golden image (see the doc comment to create it)")
+        .to_rgb8();
     assert_eq!(golden.dimensions(), img.dimensions());
     // Small tolerance: a few pixels may flip with float rounding across platforms.
     let off = differing(&golden, &img, 24).len() as f32 / (320.0 * 180.0);
-    assert!(off < 0.002, "{:.3}% of pixels differ from the golden image", off * 100.0);
+    assert!(
+        off < 0.002,
+        "{:.3}% of pixels differ from the golden image",
+        off * 100.0
+    );
 }
 
 /// Writes preview frames to `out/` for looking at:
@@ -213,43 +295,91 @@ fn stage_timings() {
     let cam = camera(&f, NamedView::ThreeQuarter, 1280, 720);
     let view = cam.view();
     for threads in [1, 2] {
-    let mut best = [f64::INFINITY; 10];
-    in_pool(threads, || for _ in 0..25 {
-        let mut ts = vec![Instant::now()];
-        let scenery = scenery::build(&f.scene);
-        let parts = [
-            setup::Part { positions: &scenery.positions, normals: &scenery.normals, indices: &scenery.indices, objects: &scenery.objects, two_sided: false, water: false },
-            setup::Part { positions: &f.mesh.positions, normals: &f.mesh.normals, indices: &f.mesh.indices, objects: &[1], two_sided: true, water: true },
-        ];
-        let tris = setup::setup(&view, &parts);
-        ts.push(Instant::now());
-        let g = raster::rasterize(&tris, 1280, 720);
-        ts.push(Instant::now());
-        let shader = shade::Shader::new(&style, 1.0);
-        let mut colour = shade::shade(&g, &view, &shader);
-        ts.push(Instant::now());
-        let anchors = anchor::surface_anchors(&f.particles, &g, &view, 0.02);
-        ts.push(Instant::now());
-        let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
-        ripples::draw_ripples(&mut canvas, &anchors, &view, &style, 1.0, 0.02);
-        ts.push(Instant::now());
-        outline::draw_outlines(&g, &mut colour, &shader, &outline::OutlineParams::new(&style).unwrap());
-        ts.push(Instant::now());
-        let mut discs = Vec::new();
-        crests::crest_discs(&anchors, &view, &style, 1.0, &mut discs);
-        foam::foam_discs(&f.particles, &view, &style, 0.015, REST_DENSITY, &mut discs);
-        let mut canvas = draw::Canvas { colour: &mut colour, g: &g };
-        draw::blobs(&mut canvas, &discs, 1.5, Vec3::ONE, Vec3::ZERO, draw::DepthTest { tolerance: 0.02, water_only: false });
-        ts.push(Instant::now());
-        let img = to_image(colour, 1280, 720);
-        ts.push(Instant::now());
-        let _ = encode_png(&img);
-        ts.push(Instant::now());
-        for k in 1..ts.len() {
-            best[k - 1] = best[k - 1].min((ts[k] - ts[k - 1]).as_secs_f64() * 1e3);
-        }
-    });
-    eprintln!("{threads} threads, best ms: setup {:.1} raster {:.1} shade {:.1} anchors {:.1} ripples {:.1} outline {:.1} blobs {:.1} image {:.1} png {:.1} | sum {:.1}",
-        best[0], best[1], best[2], best[3], best[4], best[5], best[6], best[7], best[8], best[..9].iter().sum::<f64>());
+        let mut best = [f64::INFINITY; 10];
+        in_pool(threads, || {
+            for _ in 0..25 {
+                let mut ts = vec![Instant::now()];
+                let scenery = scenery::build(&f.scene);
+                let parts = [
+                    setup::Part {
+                        positions: &scenery.positions,
+                        normals: &scenery.normals,
+                        indices: &scenery.indices,
+                        objects: &scenery.objects,
+                        two_sided: false,
+                        water: false,
+                    },
+                    setup::Part {
+                        positions: &f.mesh.positions,
+                        normals: &f.mesh.normals,
+                        indices: &f.mesh.indices,
+                        objects: &[1],
+                        two_sided: true,
+                        water: true,
+                    },
+                ];
+                let tris = setup::setup(&view, &parts);
+                ts.push(Instant::now());
+                let g = raster::rasterize(&tris, 1280, 720);
+                ts.push(Instant::now());
+                let shader = shade::Shader::new(&style, 1.0);
+                let mut colour = shade::shade(&g, &view, &shader);
+                ts.push(Instant::now());
+                let anchors = anchor::surface_anchors(&f.particles, &g, &view, 0.02);
+                ts.push(Instant::now());
+                let mut canvas = draw::Canvas {
+                    colour: &mut colour,
+                    g: &g,
+                };
+                ripples::draw_ripples(&mut canvas, &anchors, &view, &style, 1.0, 0.02);
+                ts.push(Instant::now());
+                outline::draw_outlines(
+                    &g,
+                    &mut colour,
+                    &shader,
+                    &outline::OutlineParams::new(&style).unwrap(),
+                );
+                ts.push(Instant::now());
+                let mut discs = Vec::new();
+                crests::crest_discs(&anchors, &view, &style, 1.0, &mut discs);
+                foam::foam_discs(&f.particles, &view, &style, 0.015, REST_DENSITY, &mut discs);
+                let mut canvas = draw::Canvas {
+                    colour: &mut colour,
+                    g: &g,
+                };
+                draw::blobs(
+                    &mut canvas,
+                    &discs,
+                    1.5,
+                    Vec3::ONE,
+                    Vec3::ZERO,
+                    draw::DepthTest {
+                        tolerance: 0.02,
+                        water_only: false,
+                    },
+                );
+                ts.push(Instant::now());
+                let img = to_image(colour, 1280, 720);
+                ts.push(Instant::now());
+                let _ = encode_png(&img);
+                ts.push(Instant::now());
+                for k in 1..ts.len() {
+                    best[k - 1] = best[k - 1].min((ts[k] - ts[k - 1]).as_secs_f64() * 1e3);
+                }
+            }
+        });
+        eprintln!(
+            "{threads} threads, best ms: setup {:.1} raster {:.1} shade {:.1} anchors {:.1} ripples {:.1} outline {:.1} blobs {:.1} image {:.1} png {:.1} | sum {:.1}",
+            best[0],
+            best[1],
+            best[2],
+            best[3],
+            best[4],
+            best[5],
+            best[6],
+            best[7],
+            best[8],
+            best[..9].iter().sum::<f64>()
+        );
     }
 }
