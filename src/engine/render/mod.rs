@@ -1,11 +1,11 @@
 //! The cartoon renderer: water mesh, particles and scenery in, an RGB frame out, on the CPU
 //! and byte-identical at any thread count.
 //!
-//! A frame is made in passes: set up triangles ([`setup`]), rasterise them into a G-buffer
-//! ([`raster`]), shade flat toon bands ([`shade`]), paint ripples on calm water
-//! ([`ripples`]), draw outlines ([`outline`]), then crests and foam as outlined blobs
-//! ([`crests`], [`foam`], [`draw`]). Strokes hang on particles by stable id ([`anchor`],
-//! [`hash`]). Call [`render_frame`], then [`encode_png`].
+//! A frame is made in passes: set up triangles (`setup`), rasterise them into a G-buffer
+//! (`raster`), shade flat toon bands (`shade`), paint ripples on calm water (`ripples`),
+//! draw outlines (`outline`), then crests and foam as outlined blobs (`crests`, `foam`,
+//! `draw`). Strokes hang on particles by stable id (`anchor`, `hash`). Call
+//! [`render_frame`], then [`encode_png`].
 
 mod anchor;
 pub mod camera;

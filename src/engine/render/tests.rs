@@ -383,3 +383,21 @@ fn stage_timings() {
         );
     }
 }
+
+/// Regenerates the synthetic showcase frames in `docs/`:
+/// `cargo test --release render::tests::write_showcase -- --ignored`.
+#[test]
+#[ignore]
+fn write_showcase() {
+    let style = Style::default();
+    let shots = [
+        ("render_dam_break_synthetic.png", synthetic::dam_break(300, 0.45), NamedView::ThreeQuarter),
+        ("render_calm_tank_synthetic.png", synthetic::calm_tank(200, 0.0), NamedView::Front),
+        ("render_drop_synthetic.png", synthetic::drop(300), NamedView::ThreeQuarter),
+    ];
+    std::fs::create_dir_all("docs").expect("docs dir");
+    for (name, f, view) in &shots {
+        let png = encode_png(&render(f, *view, 640, 360, &style)).expect("png");
+        std::fs::write(format!("docs/{name}"), png).expect("write");
+    }
+}
