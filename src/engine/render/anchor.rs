@@ -29,7 +29,7 @@ pub(crate) struct Anchor {
     pub normal: Vec3,
     /// Particle velocity, m/s.
     pub velocity: Vec3,
-    /// 1 at the surface, fading to 0 for particles `tolerance..2·tolerance` away from it.
+    /// 1 at the surface, fading to 0 for particles `tolerance/2..tolerance` away from it.
     pub visibility: f32,
 }
 
@@ -52,7 +52,8 @@ pub(crate) fn surface_anchors(
                 return None;
             }
             let depth = g.depth(k);
-            let visibility = 1.0 - smoothstep(tolerance, 2.0 * tolerance, (w - depth).abs());
+            // Only the top layer or so: deeper particles would double the stroke count.
+            let visibility = 1.0 - smoothstep(0.5 * tolerance, tolerance, (w - depth).abs());
             (visibility > 0.0).then(|| Anchor {
                 id: p.id[i],
                 surface: view.unproject(s, depth),

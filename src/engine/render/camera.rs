@@ -73,10 +73,10 @@ impl Camera {
             NamedView::Top => (Vec3::Z, Vec3::Y),
         };
         let half_fov = (NAMED_FOV_DEG * 0.5).to_radians();
-        // The bounding sphere fits vertically at radius / sin(fov/2); boxes rarely reach the
-        // sphere, so come in a little to fill the frame.
+        // The bounding sphere fits vertically at radius / sin(fov/2), and horizontally too
+        // for images wider than tall; narrower images back off by their aspect.
         let aspect_fit = (width as f32 / height.max(1) as f32).min(1.0);
-        let dist = 0.92 * radius / (half_fov.sin() * aspect_fit.max(0.5));
+        let dist = radius / (half_fov.sin() * aspect_fit.max(0.25));
         Camera {
             eye: center + dir.normalize() * dist,
             target: center,

@@ -42,12 +42,13 @@ pub(crate) fn crest_discs(
     anchors: &[Anchor],
     view: &View,
     style: &Style,
-    extent: f32,
+    (extent, spacing): (f32, f32),
     out: &mut Vec<Disc>,
 ) {
     let s = style.seed;
+    let chance = Style::per_particle(style.crest_density, spacing, extent);
     for a in anchors {
-        if unit(s, a.id, SALT) >= style.crest_density {
+        if unit(s, a.id, SALT) >= chance {
             continue;
         }
         let alpha = crest_alpha(a, style.crest_speed);

@@ -12,6 +12,7 @@ pub mod camera;
 mod crests;
 mod draw;
 mod foam;
+mod from_scene;
 mod hash;
 mod outline;
 pub mod png;
@@ -258,14 +259,21 @@ fn render_passes(
         g: &g,
     };
     if style.ripples {
-        ripples::draw_ripples(&mut canvas, &anchors, &view, style, extent, tolerance);
+        let spacing = scene.particle_spacing;
+        ripples::draw_ripples(&mut canvas, &anchors, &view, style, extent, spacing);
     }
     if let Some(p) = outline::OutlineParams::new(style) {
         outline::draw_outlines(&g, canvas.colour, &shader, &p);
     }
     let mut discs = Vec::new();
     if style.crests {
-        crests::crest_discs(&anchors, &view, style, extent, &mut discs);
+        crests::crest_discs(
+            &anchors,
+            &view,
+            style,
+            (extent, scene.particle_spacing),
+            &mut discs,
+        );
     }
     if style.foam {
         foam::foam_discs(

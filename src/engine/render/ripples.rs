@@ -79,8 +79,10 @@ pub(crate) fn draw_ripples(
     view: &View,
     style: &Style,
     extent: f32,
-    tolerance: f32,
+    spacing: f32,
 ) {
+    let tolerance = super::SURFACE_TOLERANCE * spacing;
+    let chance = Style::per_particle(style.ripple_density, spacing, extent);
     let across = view.right.with_z(0.0).normalize_or(Vec3::X);
     let colour = rgb(style.palette.ripple);
     let test = DepthTest {
@@ -88,7 +90,7 @@ pub(crate) fn draw_ripples(
         water_only: true,
     };
     for a in anchors {
-        if unit(style.seed, a.id, SALT) >= style.ripple_density {
+        if unit(style.seed, a.id, SALT) >= chance {
             continue;
         }
         let alpha = ripple_alpha(a, style.calm_speed);

@@ -88,7 +88,9 @@ pub struct Style {
     pub crease_cos: f32,
     /// Draw ripple strokes on calm water.
     pub ripples: bool,
-    /// Fraction of calm surface particles that carry a ripple, in [0, 1].
+    /// Ripples per domain unit² of calm surface (a 1 m tank: per m²), in [0, 10⁵]; each
+    /// surface particle carries one with probability `ripple_density · (spacing/extent)²`,
+    /// so the count does not depend on the particle resolution.
     pub ripple_density: f32,
     /// Ripple length range, domain units.
     pub ripple_length: [f32; 2],
@@ -102,7 +104,7 @@ pub struct Style {
     pub crests: bool,
     /// Speed (m/s, rising motion counted double) where crests start to fade in.
     pub crest_speed: f32,
-    /// Fraction of fast surface particles that carry a crest, in [0, 1].
+    /// Crests per domain unit² of fast surface, in [0, 10⁵], like `ripple_density`.
     pub crest_density: f32,
     /// Crest width, domain units.
     pub crest_size: f32,
@@ -130,14 +132,14 @@ impl Default for Style {
             depth_edge: 0.03,
             crease_cos: 0.5,
             ripples: true,
-            ripple_density: 0.045,
+            ripple_density: 130.0,
             ripple_length: [0.05, 0.1],
             ripple_amplitude: 0.005,
             ripple_width: 2.2,
             calm_speed: 0.25,
             crests: true,
             crest_speed: 0.9,
-            crest_density: 0.025,
+            crest_density: 100.0,
             crest_size: 0.06,
             foam: true,
             foam_density_ratio: 0.55,
@@ -167,6 +169,12 @@ impl Style {
         let style: Style = serde_json::from_str(text).map_err(|e| bad("style", e.to_string()))?;
         style.validate()?;
         Ok(style)
+    }
+
+    /// Probability that one surface particle carries a stroke of `density` per domain
+    /// unit², for particles `spacing` apart in a domain of largest side `extent` (metres).
+    pub(crate) fn per_particle(density: f32, spacing: f32, extent: f32) -> f32 {
+        (density * (spacing / extent).powi(2)).min(1.0)
     }
 
     /// Checks every field's range, naming the first that is out of it.
@@ -200,7 +208,7 @@ impl Style {
         in_range("outline_darken", self.outline_darken, 0.0, 1.0)?;
         in_range("depth_edge", self.depth_edge, 1e-4, 10.0)?;
         in_range("crease_cos", self.crease_cos, -1.0, 1.0)?;
-        in_range("ripple_density", self.ripple_density, 0.0, 1.0)?;
+        in_range("ripple_density", self.ripple_density, 0.0, 1e5)?;
         let [lo, hi] = self.ripple_length;
         in_range("ripple_length", lo, 1e-4, 1.0)?;
         in_range("ripple_length", hi, lo, 1.0)?;
@@ -208,7 +216,7 @@ impl Style {
         in_range("ripple_width", self.ripple_width, 0.1, 16.0)?;
         in_range("calm_speed", self.calm_speed, 1e-3, 100.0)?;
         in_range("crest_speed", self.crest_speed, 1e-3, 100.0)?;
-        in_range("crest_density", self.crest_density, 0.0, 1.0)?;
+        in_range("crest_density", self.crest_density, 0.0, 1e5)?;
         in_range("crest_size", self.crest_size, 1e-3, 0.5)?;
         in_range("foam_density_ratio", self.foam_density_ratio, 0.0, 1.0)?;
         in_range("foam_size", self.foam_size, 0.05, 10.0)?;

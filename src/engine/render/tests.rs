@@ -168,7 +168,7 @@ fn strokes_follow_their_anchor_particles() {
     let at = Vec3::new(0.45, 0.22, 0.21);
     let step = Vec3::new(0.06, -0.04, 0.0);
     let ripples = Style {
-        ripple_density: 1.0,
+        ripple_density: 1e5,
         crests: false,
         foam: false,
         ..Style::default()
@@ -179,7 +179,7 @@ fn strokes_follow_their_anchor_particles() {
         "ripple moved {moved}, anchor {expected}"
     );
     let crests = Style {
-        crest_density: 1.0,
+        crest_density: 1e5,
         ripples: false,
         foam: false,
         ..Style::default()
@@ -194,8 +194,8 @@ fn strokes_follow_their_anchor_particles() {
 #[test]
 fn strokes_are_hidden_behind_nearer_surfaces() {
     let style = Style {
-        ripple_density: 1.0,
-        crest_density: 1.0,
+        ripple_density: 1e5,
+        crest_density: 1e5,
         foam: false,
         ..Style::default()
     };
@@ -280,6 +280,34 @@ fn write_previews() {
             std::fs::write(format!("out/{name}_{view:?}.png"), png).expect("write");
         }
     }
+    // The simulated resting tank, real particles over the stand-in surface.
+    let sim = settled_tank(240);
+    let scene = RenderScene::from_scene(sim.scene(), sim.fluid());
+    let cam = Camera::named(
+        NamedView::ThreeQuarter,
+        scene.domain_min,
+        scene.domain_max,
+        960,
+        540,
+    );
+    let p = sim.particles();
+    let img = render_frame(
+        &resting_surface(p, &scene),
+        p,
+        &scene,
+        &cam,
+        &style,
+        REST_DENSITY,
+    );
+    let img = img.expect("renders");
+    std::fs::write("out/sim_resting_tank.png", encode_png(&img).expect("png")).expect("write");
+    let crop = image::imageops::crop_imm(&img, 600, 340, 160, 90).to_image();
+    let big = image::imageops::resize(&crop, 640, 360, image::imageops::FilterType::Nearest);
+    std::fs::write(
+        "out/sim_resting_tank_zoom.png",
+        encode_png(&big).expect("png"),
+    )
+    .expect("write");
     // A close look at crests and foam: the middle of a large three-quarter frame.
     let img = render(&frames[1].1, NamedView::ThreeQuarter, 1920, 1080, &style);
     let crop = image::imageops::crop_imm(&img, 640, 360, 640, 360).to_image();
@@ -331,7 +359,7 @@ fn stage_timings() {
                     colour: &mut colour,
                     g: &g,
                 };
-                ripples::draw_ripples(&mut canvas, &anchors, &view, &style, 1.0, 0.02);
+                ripples::draw_ripples(&mut canvas, &anchors, &view, &style, 1.0, 0.015);
                 ts.push(Instant::now());
                 outline::draw_outlines(
                     &g,
@@ -341,7 +369,7 @@ fn stage_timings() {
                 );
                 ts.push(Instant::now());
                 let mut discs = Vec::new();
-                crests::crest_discs(&anchors, &view, &style, 1.0, &mut discs);
+                crests::crest_discs(&anchors, &view, &style, (1.0, 0.015), &mut discs);
                 foam::foam_discs(&f.particles, &view, &style, 0.015, REST_DENSITY, &mut discs);
                 let mut canvas = draw::Canvas {
                     colour: &mut colour,
@@ -391,13 +419,102 @@ fn stage_timings() {
 fn write_showcase() {
     let style = Style::default();
     let shots = [
-        ("render_dam_break_synthetic.png", synthetic::dam_break(300, 0.45), NamedView::ThreeQuarter),
-        ("render_calm_tank_synthetic.png", synthetic::calm_tank(200, 0.0), NamedView::Front),
-        ("render_drop_synthetic.png", synthetic::drop(300), NamedView::ThreeQuarter),
+        (
+            "render_dam_break_synthetic.png",
+            synthetic::dam_break(300, 0.45),
+            NamedView::ThreeQuarter,
+        ),
+        (
+            "render_calm_tank_synthetic.png",
+            synthetic::calm_tank(200, 0.0),
+            NamedView::Front,
+        ),
+        (
+            "render_drop_synthetic.png",
+            synthetic::drop(300),
+            NamedView::ThreeQuarter,
+        ),
     ];
     std::fs::create_dir_all("docs").expect("docs dir");
     for (name, f, view) in &shots {
         let png = encode_png(&render(f, *view, 640, 360, &style)).expect("png");
         std::fs::write(format!("docs/{name}"), png).expect("write");
+    }
+}
+
+/// The resting tank of the simulation tests at 1/60 s frames, settled for `frames` frames.
+fn settled_tank(frames: u32) -> crate::engine::sim::Simulation {
+    let scene: crate::engine::scene::Scene = serde_json::from_value(serde_json::json!({
+        "domain": { "min": [0.0, 0.0, 0.0], "max": [0.4, 0.4, 0.3], "open_top": true },
+        "fluid": { "clamp_pressure": true },
+        "solver": { "frame_dt": 1.0 / 60.0 },
+        "blocks": [{ "min": [0.0, 0.0, 0.0], "max": [0.4, 0.4, 0.082] }]
+    }))
+    .expect("scene parses");
+    let limits = crate::engine::scene::Limits::default();
+    let mut sim = crate::engine::sim::Simulation::from_scene(&scene, &limits).expect("valid");
+    for _ in 0..frames {
+        sim.step_frame().expect("steps");
+    }
+    sim
+}
+
+/// A flat water slab filling the tank up to the mean height of its top particles plus half
+/// a spacing: the resting surface, standing in for marching cubes.
+fn resting_surface(p: &Particles, scene: &RenderScene) -> crate::engine::mesh::Mesh {
+    let top = p.position.iter().map(|x| x.z).fold(f32::MIN, f32::max);
+    let layer: Vec<f32> = p
+        .position
+        .iter()
+        .map(|x| x.z)
+        .filter(|&z| z > top - 0.5 * scene.particle_spacing)
+        .collect();
+    let z = layer.iter().sum::<f32>() / layer.len().max(1) as f32 + 0.5 * scene.particle_spacing;
+    let (lo, hi) = (scene.domain_min.truncate(), scene.domain_max.truncate());
+    synthetic::heightfield_slab(lo, hi, scene.domain_min.z, 64, 64, move |_, _| z)
+}
+
+#[test]
+fn simulated_resting_tank_frames_differ_in_under_half_a_percent_of_pixels() {
+    let mut sim = settled_tank(240);
+    let scene = RenderScene::from_scene(sim.scene(), sim.fluid());
+    let rest = sim.fluid().rest_density;
+    let cam = Camera::named(
+        NamedView::ThreeQuarter,
+        scene.domain_min,
+        scene.domain_max,
+        640,
+        360,
+    );
+    let style = Style::default();
+    let frame = |sim: &crate::engine::sim::Simulation| {
+        let p = sim.particles();
+        render_frame(&resting_surface(p, &scene), p, &scene, &cam, &style, rest).expect("renders")
+    };
+    let mut prev = frame(&sim);
+    let bare = {
+        let p = sim.particles();
+        let plain = Style {
+            ripples: false,
+            crests: false,
+            foam: false,
+            ..style.clone()
+        };
+        render_frame(&resting_surface(p, &scene), p, &scene, &cam, &plain, rest).expect("renders")
+    };
+    assert!(
+        differing(&prev, &bare, 8).len() > 300,
+        "the resting tank must show ripples"
+    );
+    for _ in 0..5 {
+        sim.step_frame().expect("steps");
+        let next = frame(&sim);
+        let changed = differing(&prev, &next, 25).len() as f32 / (640.0 * 360.0);
+        eprintln!(
+            "simulated resting tank: {:.3}% of pixels changed",
+            changed * 100.0
+        );
+        assert!(changed < 0.005, "{:.3}% of pixels changed", changed * 100.0);
+        prev = next;
     }
 }
