@@ -69,9 +69,12 @@ fn edge_row(g: &GBuffer, depth: &[f32], p: &OutlineParams, y: usize, row: &mut [
         let curve = |a: usize, b: usize| {
             obj[a] == o && obj[b] == o && depth[a] + depth[b] - 2.0 * di > p.depth_edge * di
         };
-        // Creases: the normal turns sharply towards the next pixel right or down.
+        // Creases: the normal turns sharply towards the next pixel right or down. Not on
+        // water: a simulated surface is bumpy at the particle scale, and every bump would
+        // get a scribble; its silhouettes come from depth.
         let n = g.normal(i);
-        let crease = |q: usize| obj[q] == o && n.dot(g.normal(q)) < p.crease_cos;
+        let crease =
+            |q: usize| o != object::WATER && obj[q] == o && n.dot(g.normal(q)) < p.crease_cos;
         if contact || curve(l, r) || curve(u, d) || crease(r) || crease(d) {
             *m = 0xff00 | u16::from(o);
         }

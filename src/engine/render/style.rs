@@ -122,7 +122,7 @@ impl Default for Style {
             seed: 1,
             palette: Palette::default(),
             light_dir: [-0.35, -0.3, 0.89],
-            band_thresholds: vec![0.2, 0.7],
+            band_thresholds: vec![0.2, 0.6],
             specular_threshold: 0.996,
             rim_threshold: 0.22,
             shallow_thickness: 0.05,
