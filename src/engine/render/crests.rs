@@ -71,8 +71,9 @@ pub(crate) fn crest_discs(
                 }
             }
         };
-        // Fade in by growing, mostly: a faint outlined blob reads as a grey ghost.
-        let (grow, alpha) = (alpha.sqrt(), (2.0 * alpha).min(1.0));
+        // Fade in by growing from nothing, at full opacity: a faint outlined blob reads
+        // as a grey ghost.
+        let (grow, alpha) = (alpha, 1.0);
         let big_a = width / std::f32::consts::TAU;
         let big_b = width * range(s, a.id, SALT + 3, 0.15, 0.22);
         let skeletons = [

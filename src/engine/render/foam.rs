@@ -14,8 +14,9 @@ const SALT: u32 = 0x3000;
 
 /// Foam discs of every isolated particle, appended to `out` in id order.
 ///
-/// A particle fades in as its density falls from `foam_density_ratio` to three quarters of
-/// it, so blobs appear gradually as spray separates. `spacing` is the particle spacing and
+/// A particle's blob grows from nothing as its density falls from `foam_density_ratio` to
+/// three quarters of it, so blobs appear gradually as spray separates (growing rather
+/// than fading: a faint outlined blob reads as a grey ghost). `spacing` is the particle spacing and
 /// `rest_density` the fluid's rest density (kg/m³).
 pub(crate) fn foam_discs(
     p: &Particles,
@@ -35,9 +36,11 @@ pub(crate) fn foam_discs(
             }
             let (c, w) = view.project(p.position[i])?;
             let radius = style.foam_size * spacing * range(style.seed, p.id[i], SALT, 0.7, 1.3);
-            // Grow in more than fade in: faint outlined blobs read as grey ghosts.
-            let r = (alpha.sqrt() * radius * view.focal_px / w).max(1.0);
-            let alpha = (2.0 * alpha).min(1.0);
+            let r = alpha * radius * view.focal_px / w;
+            if r < 0.5 {
+                return None;
+            }
+            let alpha = 1.0;
             Some((
                 p.id[i],
                 Disc {
