@@ -55,6 +55,33 @@ impl NamedView {
 
 /// Vertical field of view of the named views, degrees.
 const NAMED_FOV_DEG: f32 = 35.0;
+/// Fraction of the image half-width and half-height the domain box may fill.
+const FIT_MARGIN: f32 = 0.9;
+
+/// Distance from the box centre along `dir` (unit, towards the eye) at which every corner
+/// of `lo..hi` lies inside the image, with a margin.
+fn fit_distance(lo: Vec3, hi: Vec3, dir: Vec3, up: Vec3, width: u32, height: u32) -> f32 {
+    let forward = -dir;
+    let right = forward.cross(up).normalize();
+    let up = right.cross(forward);
+    let tan_y = (NAMED_FOV_DEG * 0.5).to_radians().tan() * FIT_MARGIN;
+    let tan_x = tan_y * width as f32 / height.max(1) as f32;
+    let center = (lo + hi) * 0.5;
+    let mut dist = 1e-3f32;
+    for i in 0..8 {
+        let corner = Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        );
+        // The corner's depth from the eye is dist − o·dir; it must see its offsets within
+        // the half-angles.
+        let o = corner - center;
+        let need = o.dot(dir) + (o.dot(right).abs() / tan_x).max(o.dot(up).abs() / tan_y);
+        dist = dist.max(need);
+    }
+    dist
+}
 
 impl Camera {
     /// A named view that frames the box `domain_min..domain_max` (metres).
@@ -66,19 +93,15 @@ impl Camera {
         height: u32,
     ) -> Camera {
         let center = (domain_min + domain_max) * 0.5;
-        let radius = ((domain_max - domain_min).length() * 0.5).max(1e-3);
         let (dir, up) = match view {
             NamedView::Front => (Vec3::new(0.0, -1.0, 0.42), Vec3::Z),
             NamedView::ThreeQuarter => (Vec3::new(-0.75, -1.0, 0.8), Vec3::Z),
             NamedView::Top => (Vec3::Z, Vec3::Y),
         };
-        let half_fov = (NAMED_FOV_DEG * 0.5).to_radians();
-        // The bounding sphere fits vertically at radius / sin(fov/2), and horizontally too
-        // for images wider than tall; narrower images back off by their aspect.
-        let aspect_fit = (width as f32 / height.max(1) as f32).min(1.0);
-        let dist = radius / (half_fov.sin() * aspect_fit.max(0.25));
+        let dir = dir.normalize();
+        let dist = fit_distance(domain_min, domain_max, dir, up, width, height);
         Camera {
-            eye: center + dir.normalize() * dist,
+            eye: center + dir * dist,
             target: center,
             up,
             fov_y_deg: NAMED_FOV_DEG,

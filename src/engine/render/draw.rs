@@ -173,6 +173,8 @@ pub(crate) fn blobs(
     };
     let bw = bx1 - bx0;
     let n = bw * (by1 - by0);
+    // Small discs (growing in, or far away) get a thinner ring, or they read as dark specks.
+    let ring_of = |r: f32| ring.min(0.3 * r + 0.25);
     let (mut fill_k, mut ring_k, mut depth) =
         (vec![0f32; n], vec![0f32; n], vec![f32::INFINITY; n]);
     for (d, b) in discs.iter().zip(&boxes) {
@@ -180,7 +182,7 @@ pub(crate) fn blobs(
         for y in y0..y1 {
             for x in x0..x1 {
                 let dist = (Vec2::new(x as f32 + 0.5, y as f32 + 0.5) - d.c).length();
-                let outer = (d.r + ring + 0.5 - dist).clamp(0.0, 1.0) * d.alpha;
+                let outer = (d.r + ring_of(d.r) + 0.5 - dist).clamp(0.0, 1.0) * d.alpha;
                 if outer <= 0.0 {
                     continue;
                 }
