@@ -155,6 +155,11 @@ pub(crate) fn fragment(t: &RTri, e: [i64; 3], inv_area: f32) -> (f32, Vec3) {
     let a0 = e[1] as f32 * inv_area * t.v[0].inv_w;
     let a1 = e[2] as f32 * inv_area * t.v[1].inv_w;
     let a2 = e[0] as f32 * inv_area * t.v[2].inv_w;
+    // Back faces of a closed surface are hidden behind its front faces, and are drawn for
+    // the thickness band: give them one vertex's normal instead of interpolating.
+    if t.back {
+        return (a0 + a1 + a2, t.v[0].n);
+    }
     // Normals interpolate as n/w, linear in screen space; the scale is dropped later.
     (a0 + a1 + a2, t.v[0].n * a0 + t.v[1].n * a1 + t.v[2].n * a2)
 }

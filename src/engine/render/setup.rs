@@ -48,6 +48,8 @@ pub struct RTri {
     pub object: u8,
     /// Whether this is water (water also records its farthest surface for thickness).
     pub water: bool,
+    /// A back face (two-sided parts only): its normals are flipped to face the camera.
+    pub back: bool,
 }
 
 /// A triangle list to draw: borrowed mesh arrays plus how to draw them.
@@ -238,6 +240,7 @@ fn emit(view: &View, mut v: [RVert; 3], object: u8, part: &Part<'_>, out: &mut V
         y1: y1 as u16,
         object,
         water: part.water,
+        back: !front,
     });
 }
 
