@@ -23,6 +23,8 @@ mod ripples;
 mod scenery;
 mod setup;
 mod shade;
+#[cfg(test)]
+mod sim_frames;
 pub mod style;
 pub mod synthetic;
 #[cfg(test)]

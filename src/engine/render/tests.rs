@@ -280,7 +280,7 @@ fn write_previews() {
             std::fs::write(format!("out/{name}_{view:?}.png"), png).expect("write");
         }
     }
-    // The simulated resting tank, real particles over the stand-in surface.
+    // The simulated resting tank and its marching-cubes surface.
     let sim = settled_tank(240);
     let scene = RenderScene::from_scene(sim.scene(), sim.fluid());
     let cam = Camera::named(
@@ -459,19 +459,11 @@ fn settled_tank(frames: u32) -> crate::engine::sim::Simulation {
     sim
 }
 
-/// A flat water slab filling the tank up to the mean height of its top particles plus half
-/// a spacing: the resting surface, standing in for marching cubes.
+/// The marching-cubes surface of a simulation's particles, with the surface stage's
+/// defaults for its spacing.
 fn resting_surface(p: &Particles, scene: &RenderScene) -> crate::engine::mesh::Mesh {
-    let top = p.position.iter().map(|x| x.z).fold(f32::MIN, f32::max);
-    let layer: Vec<f32> = p
-        .position
-        .iter()
-        .map(|x| x.z)
-        .filter(|&z| z > top - 0.5 * scene.particle_spacing)
-        .collect();
-    let z = layer.iter().sum::<f32>() / layer.len().max(1) as f32 + 0.5 * scene.particle_spacing;
-    let (lo, hi) = (scene.domain_min.truncate(), scene.domain_max.truncate());
-    synthetic::heightfield_slab(lo, hi, scene.domain_min.z, 64, 64, move |_, _| z)
+    let params = crate::engine::surface::SurfaceParams::for_spacing(scene.particle_spacing);
+    crate::engine::surface::extract(&p.position, Some(&p.velocity), &params).expect("surface")
 }
 
 #[test]
@@ -517,4 +509,38 @@ fn simulated_resting_tank_frames_differ_in_under_half_a_percent_of_pixels() {
         assert!(changed < 0.005, "{:.3}% of pixels changed", changed * 100.0);
         prev = next;
     }
+}
+
+#[test]
+fn simulated_dam_break_frame_is_byte_identical_at_1_and_2_threads() {
+    let scene = crate::engine::scene::preset("dam_break").expect("preset");
+    let limits = crate::engine::scene::Limits::default();
+    let mut sim = crate::engine::sim::Simulation::from_scene(&scene, &limits).expect("valid");
+    for _ in 0..30 {
+        sim.step_frame().expect("steps");
+    }
+    let rs = RenderScene::from_scene(sim.scene(), sim.fluid());
+    let p = sim.particles();
+    let mesh = resting_surface(p, &rs);
+    assert!(
+        mesh.triangle_count() > 1000,
+        "{} triangles",
+        mesh.triangle_count()
+    );
+    let cam = Camera::named(
+        NamedView::ThreeQuarter,
+        rs.domain_min,
+        rs.domain_max,
+        480,
+        270,
+    );
+    let style = Style::default();
+    let png = |threads| {
+        in_pool(threads, || {
+            let img = render_frame(&mesh, p, &rs, &cam, &style, sim.fluid().rest_density);
+            encode_png(&img.expect("renders"))
+        })
+        .expect("png")
+    };
+    assert!(png(1) == png(2), "1 and 2 threads differ on a real frame");
 }
