@@ -6,7 +6,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use toonwater::engine::render::synthetic::{self, REST_DENSITY};
-use toonwater::engine::render::{Camera, NamedView, Style, encode_png, render_frame};
+use toonwater::engine::render::{Camera, NamedView, Renderer, Style, encode_png, render_frame};
 
 fn bench_render(c: &mut Criterion) {
     // 548 × 274 surface cells: 150k quads, 300k triangles on top.

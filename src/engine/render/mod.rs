@@ -209,11 +209,58 @@ pub fn render_frame(
     style: &Style,
     rest_density: f32,
 ) -> Result<RgbImage, RenderError> {
-    let (colour, _) = render_passes(mesh, particles, scene, camera, style, rest_density)?;
-    Ok(to_image(colour, camera.width, camera.height))
+    Renderer::default().render(mesh, particles, scene, camera, style, rest_density)
+}
+
+/// A renderer that keeps its G-buffer between frames, so a session or a render job does not
+/// reallocate (and page-fault in) ~20 MB per 1280×720 frame. Same images as
+/// [`render_frame`].
+#[derive(Debug, Default)]
+pub struct Renderer {
+    g: Option<raster::GBuffer>,
+}
+
+impl Renderer {
+    /// A renderer with no buffers yet.
+    pub fn new() -> Renderer {
+        Renderer::default()
+    }
+
+    /// Renders one frame; see [`render_frame`] for the arguments.
+    pub fn render(
+        &mut self,
+        mesh: &Mesh,
+        particles: &Particles,
+        scene: &RenderScene,
+        camera: &Camera,
+        style: &Style,
+        rest_density: f32,
+    ) -> Result<RgbImage, RenderError> {
+        let inputs = Inputs {
+            mesh,
+            particles,
+            scene,
+            camera,
+            style,
+            rest_density,
+        };
+        let colour = render_into(&inputs, &mut self.g)?;
+        Ok(to_image(colour, camera.width, camera.height))
+    }
+}
+
+/// The arguments of one frame.
+struct Inputs<'a> {
+    mesh: &'a Mesh,
+    particles: &'a Particles,
+    scene: &'a RenderScene,
+    camera: &'a Camera,
+    style: &'a Style,
+    rest_density: f32,
 }
 
 /// All passes of [`render_frame`]; also returns the G-buffer (tests look at it).
+#[cfg(test)]
 fn render_passes(
     mesh: &Mesh,
     particles: &Particles,
@@ -222,6 +269,32 @@ fn render_passes(
     style: &Style,
     rest_density: f32,
 ) -> Result<(Vec<[u8; 3]>, raster::GBuffer), RenderError> {
+    let inputs = Inputs {
+        mesh,
+        particles,
+        scene,
+        camera,
+        style,
+        rest_density,
+    };
+    let mut g = None;
+    let colour = render_into(&inputs, &mut g)?;
+    Ok((colour, g.expect("render_into leaves its G-buffer")))
+}
+
+/// All passes, into the reusable G-buffer `slot` (replaced when the size changes).
+fn render_into(
+    inputs: &Inputs<'_>,
+    slot: &mut Option<raster::GBuffer>,
+) -> Result<Vec<[u8; 3]>, RenderError> {
+    let Inputs {
+        mesh,
+        particles,
+        scene,
+        camera,
+        style,
+        rest_density,
+    } = *inputs;
     camera.validate()?;
     style.validate()?;
     scene.validate()?;
@@ -251,7 +324,12 @@ fn render_passes(
         },
     ];
     let tris = setup::setup(&view, &parts);
-    let g = raster::rasterize(&tris, w, h);
+    let g = match slot {
+        Some(g) if (g.width, g.height) == (w, h) => g,
+        _ => slot.insert(raster::GBuffer::new(w, h)),
+    };
+    raster::rasterize_into(&tris, g);
+    let g = &*g;
     let shader = shade::Shader::new(style, extent);
     let mut colour = shade::shade(&g, &view, &shader);
 
@@ -301,7 +379,7 @@ fn render_passes(
         };
         draw::blobs(&mut canvas, &discs, ring, fill, line, test);
     }
-    Ok((colour, g))
+    Ok(colour)
 }
 
 /// The painted frame as an image (a move, not a copy).

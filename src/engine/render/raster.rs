@@ -259,8 +259,17 @@ impl TriChunk {
 }
 
 /// Rasterises set-up triangle chunks (in submission order) into a fresh G-buffer.
+#[cfg(test)]
 pub fn rasterize(chunks: &[TriChunk], width: usize, height: usize) -> GBuffer {
     let mut g = GBuffer::new(width, height);
+    rasterize_into(chunks, &mut g);
+    g
+}
+
+/// Rasterises set-up triangle chunks into `g`, reusing its memory: each band is cleared
+/// right before it is drawn, while it is in cache.
+pub fn rasterize_into(chunks: &[TriChunk], g: &mut GBuffer) {
+    let width = g.width;
     let n = BAND_ROWS * width;
     g.inv_w
         .par_chunks_mut(n)
@@ -269,6 +278,10 @@ pub fn rasterize(chunks: &[TriChunk], width: usize, height: usize) -> GBuffer {
         .zip(g.water_back.par_chunks_mut(n))
         .enumerate()
         .for_each(|(b, (((inv_w, normal), object), water_back))| {
+            inv_w.fill(0.0);
+            normal.fill([0.0; 3]);
+            object.fill(object::NONE);
+            water_back.fill(0.0);
             let band = Band {
                 row0: b * BAND_ROWS,
                 width,
@@ -279,5 +292,4 @@ pub fn rasterize(chunks: &[TriChunk], width: usize, height: usize) -> GBuffer {
             };
             raster_band(chunks.iter().flat_map(|c| c.band(b)), band);
         });
-    g
 }

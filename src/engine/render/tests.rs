@@ -52,6 +52,18 @@ fn png_is_byte_identical_at_1_and_2_threads_and_across_runs() {
     };
     let one = png(1);
     assert!(one == png(2), "1 and 2 threads differ");
+    // A renderer reusing its buffers across frames and sizes makes the same bytes.
+    let mut renderer = Renderer::new();
+    let cam = camera(&f, NamedView::ThreeQuarter, 320, 180);
+    let small = camera(&f, NamedView::Front, 64, 48);
+    for c in [&cam, &small, &cam] {
+        let img = renderer.render(&f.mesh, &f.particles, &f.scene, c, &style, REST_DENSITY);
+        let direct = render_frame(&f.mesh, &f.particles, &f.scene, c, &style, REST_DENSITY);
+        assert!(
+            img.expect("renders") == direct.expect("renders"),
+            "reused buffers differ"
+        );
+    }
     assert!(one == png(2), "two runs on 2 threads differ");
     assert!(one == png(1), "two runs on 1 thread differ");
 }
