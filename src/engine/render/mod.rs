@@ -331,19 +331,19 @@ fn render_into(
     raster::rasterize_into(&tris, g);
     let g = &*g;
     let shader = shade::Shader::new(style, extent);
-    let mut colour = shade::shade(&g, &view, &shader);
+    let mut colour = shade::shade(g, &view, &shader);
 
-    let anchors = anchor::surface_anchors(particles, &g, &view, tolerance);
+    let anchors = anchor::surface_anchors(particles, g, &view, tolerance);
     let mut canvas = draw::Canvas {
         colour: &mut colour,
-        g: &g,
+        g,
     };
     if style.ripples {
         let spacing = scene.particle_spacing;
         ripples::draw_ripples(&mut canvas, &anchors, &view, style, extent, spacing);
     }
     if let Some(p) = outline::OutlineParams::new(style) {
-        outline::draw_outlines(&g, canvas.colour, &shader, &p);
+        outline::draw_outlines(g, canvas.colour, &shader, &p);
     }
     let mut discs = Vec::new();
     if style.crests {
@@ -375,7 +375,7 @@ fn render_into(
         };
         let mut canvas = draw::Canvas {
             colour: &mut colour,
-            g: &g,
+            g,
         };
         draw::blobs(&mut canvas, &discs, ring, fill, line, test);
     }
