@@ -16,13 +16,8 @@ fn bench_render(c: &mut Criterion) {
         "{}",
         f.mesh.triangle_count()
     );
-    let camera = Camera::named(
-        NamedView::ThreeQuarter,
-        f.scene.domain_min,
-        f.scene.domain_max,
-        1280,
-        720,
-    );
+    let (lo, hi) = (f.scene.domain_min, f.scene.domain_max);
+    let camera = Camera::named(NamedView::ThreeQuarter, lo, hi, 1280, 720);
     let style = Style::default();
     let frame = || {
         render_frame(
@@ -37,11 +32,23 @@ fn bench_render(c: &mut Criterion) {
     let image = frame().expect("renders");
     let mut group = c.benchmark_group("render");
     group.sample_size(30);
+    // A session's renderer keeps its buffers from frame to frame.
+    let mut renderer = Renderer::new();
     group.bench_function("dam_break_300k_tris_1280x720_png", |b| {
-        b.iter(|| encode_png(&frame().expect("renders")).expect("png"))
+        b.iter(|| {
+            let img = renderer.render(
+                &f.mesh,
+                &f.particles,
+                &f.scene,
+                &camera,
+                &style,
+                REST_DENSITY,
+            );
+            encode_png(&img.expect("renders")).expect("png")
+        })
     });
-    group.bench_function("render_only_1280x720", |b| {
-        b.iter(|| black_box(frame().expect("renders")))
+    group.bench_function("one_shot_render_frame_png", |b| {
+        b.iter(|| encode_png(&frame().expect("renders")).expect("png"))
     });
     group.bench_function("png_only_1280x720", |b| {
         b.iter(|| encode_png(black_box(&image)).expect("png"))
