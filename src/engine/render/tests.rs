@@ -326,6 +326,9 @@ fn write_previews() {
     std::fs::write("out/dam_crest_crop.png", encode_png(&crop).expect("png")).expect("write");
 }
 
+/// Prints the best time of each pass over 25 frames of the bench's 300k-triangle frame, on
+/// 1 and 2 threads (a profiling aid, not a check):
+/// `cargo test --release render::tests::stage_timings -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn stage_timings() {
@@ -377,7 +380,7 @@ fn stage_timings() {
                     &g,
                     &mut colour,
                     &shader,
-                    &outline::OutlineParams::new(&style).unwrap(),
+                    &outline::OutlineParams::new(&style).expect("outlines on"),
                 );
                 ts.push(Instant::now());
                 let mut discs = Vec::new();
