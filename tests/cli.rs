@@ -148,3 +148,39 @@ fn mesh_refuses_a_bad_cell_size_clearly() {
     assert!(!out.exists());
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn render_writes_numbered_pngs_that_decode_and_refuses_bad_sizes() {
+    let dir = temp_dir("render");
+    let (ok, stdout, stderr) = toonwater(&[
+        "render",
+        "drop",
+        "--frames",
+        "3..=4",
+        "--width",
+        "160",
+        "--height",
+        "96",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("render ms/frame"), "{stdout}");
+    for frame in [3, 4] {
+        let img = image::open(dir.join(format!("frame_{frame:05}.png"))).expect("PNG decodes");
+        assert_eq!((img.width(), img.height()), (160, 96));
+    }
+    assert!(!dir.join("frame_00002.png").exists());
+    let (ok, _, stderr) = toonwater(&[
+        "render",
+        "drop",
+        "--width",
+        "8",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(stderr.contains("width"), "{stderr}");
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -2,6 +2,7 @@
 
 mod mesh;
 mod presets;
+mod render;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -22,6 +23,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Simulate to a frame and write its marching-cubes surface as binary glTF (.glb).
     Mesh(mesh::Args),
+    /// Simulate and write numbered cartoon PNG frames.
+    Render(render::Args),
     /// List the built-in scenes, or print one as JSON to copy and edit.
     Presets(presets::Args),
 }
@@ -37,6 +40,7 @@ pub fn run() -> std::process::ExitCode {
         ),
         Command::Simulate(args) => simulate::run(args),
         Command::Mesh(args) => mesh::run(args),
+        Command::Render(args) => render::run(args),
         Command::Presets(args) => presets::run(args),
     };
     match result {

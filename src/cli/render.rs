@@ -1,0 +1,184 @@
+//! `toonwater render SCENE --frames A..B --out DIR`: simulate and write numbered cartoon PNG
+//! frames, with a progress bar and a final timing table.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use toonwater::engine::render::{Camera, NamedView, RenderScene, Renderer, Style, encode_png};
+use toonwater::engine::scene::{Limits, Scene};
+use toonwater::engine::sim::Simulation;
+use toonwater::engine::surface::{SurfaceParams, extract};
+
+/// Arguments of `render`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A preset name (see `toonwater presets`) or a scene JSON file.
+    scene: String,
+    /// Frames to write, `A..B` (B excluded) or `A..=B`; frame 0 is the initial state.
+    #[arg(long, default_value = "0..60")]
+    frames: String,
+    /// Output folder (created if missing); frames are `frame_00042.png`.
+    #[arg(long)]
+    out: PathBuf,
+    /// Image width, pixels (16..=4096).
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    /// Image height, pixels (16..=4096).
+    #[arg(long, default_value_t = 720)]
+    height: u32,
+    /// `front`, `three_quarter`, `top`, or a camera JSON file
+    /// (`{"eye", "target", "up", "fov_y_deg", "width", "height"}`).
+    #[arg(long, default_value = "three_quarter")]
+    camera: String,
+    /// A style JSON file (palette, bands, outline width, ripple density, crest threshold,
+    /// foam, seed); absent fields keep their defaults.
+    #[arg(long)]
+    style: Option<PathBuf>,
+    /// No progress bar (for logs and scripts).
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Parses `A..B` or `A..=B` into a half-open range.
+fn parse_frames(text: &str) -> Result<std::ops::Range<u64>, String> {
+    let bad = || format!("--frames: expected A..B or A..=B, got `{text}`");
+    let (a, b, inclusive) = match text.split_once("..=") {
+        Some((a, b)) => (a, b, true),
+        None => {
+            let (a, b) = text.split_once("..").ok_or_else(bad)?;
+            (a, b, false)
+        }
+    };
+    let a: u64 = a.trim().parse().map_err(|_| bad())?;
+    let b: u64 = b.trim().parse().map_err(|_| bad())?;
+    let end = if inclusive { b + 1 } else { b };
+    if end <= a {
+        return Err(format!("--frames: `{text}` is empty"));
+    }
+    Ok(a..end)
+}
+
+fn camera(args: &Args, scene: &RenderScene) -> Result<Camera, String> {
+    let camera = match NamedView::parse(&args.camera) {
+        Some(view) => Camera::named(
+            view,
+            scene.domain_min,
+            scene.domain_max,
+            args.width,
+            args.height,
+        ),
+        None => {
+            let text = std::fs::read_to_string(&args.camera).map_err(|e| {
+                format!(
+                    "--camera: `{}` is not front, three_quarter, top or a readable file: {e}",
+                    args.camera
+                )
+            })?;
+            serde_json::from_str(&text).map_err(|e| format!("--camera {}: {e}", args.camera))?
+        }
+    };
+    camera.validate().map_err(|e| format!("--camera: {e}"))?;
+    Ok(camera)
+}
+
+pub fn run(args: Args) -> Result<(), String> {
+    let frames = parse_frames(&args.frames)?;
+    let scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::from_scene(&scene, &Limits::default()).map_err(|e| e.to_string())?;
+    let render_scene = RenderScene::from_scene(sim.scene(), sim.fluid());
+    let camera = camera(&args, &render_scene)?;
+    let style = match &args.style {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("--style {}: {e}", path.display()))?;
+            Style::from_json(&text).map_err(|e| format!("--style {}: {e}", path.display()))?
+        }
+        None => Style::default(),
+    };
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let surface = SurfaceParams::for_spacing(sim.fluid().spacing);
+    let rest_density = sim.fluid().rest_density;
+
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(frames.end - frames.start)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}",
+        )
+        .map_err(|e| e.to_string())?,
+    );
+    let mut renderer = Renderer::new();
+    let (mut t_sim, mut t_mesh, mut t_render, mut t_png) = (
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+    );
+    let mut bytes = 0usize;
+    let wall = Instant::now();
+    while sim.frame() < frames.end {
+        if sim.frame() >= frames.start {
+            let p = sim.particles();
+            let t = Instant::now();
+            let mesh =
+                extract(&p.position, Some(&p.velocity), &surface).map_err(|e| e.to_string())?;
+            t_mesh += t.elapsed();
+            let t = Instant::now();
+            let image = renderer
+                .render(&mesh, p, &render_scene, &camera, &style, rest_density)
+                .map_err(|e| e.to_string())?;
+            t_render += t.elapsed();
+            let t = Instant::now();
+            let png = encode_png(&image).map_err(|e| e.to_string())?;
+            t_png += t.elapsed();
+            bytes += png.len();
+            // Write, then rename: a frame on disk is never half-written.
+            let path = args.out.join(format!("frame_{:05}.png", sim.frame()));
+            let tmp = path.with_extension("png.tmp");
+            std::fs::write(&tmp, &png)
+                .and_then(|_| std::fs::rename(&tmp, &path))
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            bar.inc(1);
+        }
+        if sim.frame() + 1 >= frames.end {
+            break;
+        }
+        let t = Instant::now();
+        sim.step_frame().map_err(|e| e.to_string())?;
+        t_sim += t.elapsed();
+    }
+    bar.finish_and_clear();
+    let n = (frames.end - frames.start) as f64;
+    let ms = |d: Duration| d.as_secs_f64() * 1e3 / n;
+    println!("{:<24} {}", "frames", n as u64);
+    println!("{:<24} {}x{}", "size", camera.width, camera.height);
+    println!("{:<24} {}", "particles (last)", sim.particles().len());
+    println!("{:<24} {:.1}", "simulate ms/frame", ms(t_sim));
+    println!("{:<24} {:.1}", "surface ms/frame", ms(t_mesh));
+    println!("{:<24} {:.1}", "render ms/frame", ms(t_render));
+    println!("{:<24} {:.1}", "png ms/frame", ms(t_png));
+    println!("{:<24} {:.1}", "kB per frame", bytes as f64 / n / 1e3);
+    println!(
+        "{:<24} {:.2}",
+        "frames per wall s",
+        n / wall.elapsed().as_secs_f64()
+    );
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_frames;
+
+    #[test]
+    fn frame_ranges_parse_and_refuse_clearly() {
+        assert_eq!(parse_frames("0..60").unwrap(), 0..60);
+        assert_eq!(parse_frames("10..=12").unwrap(), 10..13);
+        assert!(parse_frames("5..5").unwrap_err().contains("empty"));
+        assert!(parse_frames("x").unwrap_err().contains("A..B"));
+    }
+}
