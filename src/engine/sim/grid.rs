@@ -110,25 +110,34 @@ impl Grid {
     #[inline]
     pub fn for_each_neighbour_row(&self, p: Vec3, h: f32, mut visit: impl FnMut(Range<usize>)) {
         let q = p - self.origin;
-        let cy = axis(q.y * self.inv_cell.y, self.dims[1]);
-        let cz = axis(q.z * self.inv_cell.z, self.dims[2]);
         let h2 = h * h;
-        let (ny, nz) = (self.dims[1], self.dims[2]);
+        let (nx, ny, nz) = (self.dims[0], self.dims[1], self.dims[2]);
+        let cy = axis(q.y * self.inv_cell.y, ny);
+        let cz = axis(q.z * self.inv_cell.z, nz);
+        let (y0, y1) = (cy.saturating_sub(1), (cy + 1).min(ny - 1));
+        // Squared y gaps of the (at most 3) rows, computed once rather than per z.
+        let mut gy2 = [0.0f32; 3];
+        for (k, y) in (y0..=y1).enumerate() {
+            let g = self.gap(q.y, y, ny);
+            gy2[k] = g * g;
+        }
         for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
             let dz = self.gap(q.z, z, nz);
-            for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                let d2 = dz * dz + {
-                    let dy = self.gap(q.y, y, ny);
-                    dy * dy
-                };
+            let dz2 = dz * dz;
+            if dz2 >= h2 {
+                continue;
+            }
+            for (k, y) in (y0..=y1).enumerate() {
+                let d2 = dz2 + gy2[k];
                 if d2 >= h2 {
                     continue;
                 }
                 let w = (h2 - d2).sqrt();
-                let x0 = axis((q.x - w) * self.inv_cell.x, self.dims[0]);
-                let x1 = axis((q.x + w) * self.inv_cell.x, self.dims[0]);
-                let a = self.cell_start[self.linear([x0, y, z])] as usize;
-                let b = self.cell_start[self.linear([x1, y, z]) + 1] as usize;
+                let x0 = axis((q.x - w) * self.inv_cell.x, nx);
+                let x1 = axis((q.x + w) * self.inv_cell.x, nx);
+                let row = nx * (y + ny * z);
+                let a = self.cell_start[row + x0] as usize;
+                let b = self.cell_start[row + x1 + 1] as usize;
                 visit(a..b);
             }
         }
