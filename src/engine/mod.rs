@@ -9,3 +9,4 @@ pub mod mesh;
 pub mod scene;
 pub mod sim;
 pub mod surface;
+pub mod validation;

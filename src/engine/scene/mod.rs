@@ -4,21 +4,24 @@
 //! - `validate`: range and consistency checks, resolved fluid parameters, particle counts.
 //! - `lattice`: where blocks and spheres put their particles.
 //! - `presets`: the built-in scenes, each also a JSON file under `presets/`.
+//! - `quality`: the named quality presets (`draft`, `preview`, `final`).
 
 mod error;
 mod lattice;
 mod presets;
+mod quality;
 mod schema;
 mod validate;
 
 pub use error::SceneError;
 pub use lattice::{fill, natural_emitter_rate};
+pub use quality::{QualitySettings, apply_quality};
 pub use presets::{PRESETS, Preset, preset, preset_names, scaled_dam_break};
 pub use schema::{
-    Block, Domain, Emitter, Fluid, FluidSphere, Obstacle, Scene, Solver, SolverMethod,
+    Block, Domain, Emitter, Fluid, FluidSphere, Obstacle, Quality, Scene, Solver, SolverMethod,
 };
 pub use validate::{
-    FluidParams, Limits, MAX_EMITTERS, MAX_FRAME_DT, MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS,
+    FluidParams, Limits, MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_TOLERANCE, MIN_TOLERANCE, MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS,
     NEIGHBOUR_RANGE, ValidScene, validate,
 };
 

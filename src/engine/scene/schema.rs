@@ -41,6 +41,10 @@ pub struct Scene {
     /// Lattice jitter as a fraction of the particle spacing, in [0, 0.5). Default 0.
     #[serde(default)]
     pub jitter: f32,
+    /// A named quality preset (`draft`, `preview`, `final`): when given it sets the particle
+    /// spacing, kernel ratio, CFL factor and solver tolerance (see [`Quality`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quality: Option<Quality>,
 }
 
 /// The simulation box, metres. Its faces are solid walls.
@@ -98,6 +102,23 @@ pub enum SolverMethod {
     /// Müller, Charypar & Gross 2003: state equation p = k (ρ − ρ0), symplectic Euler.
     #[serde(rename = "muller2003")]
     Muller2003,
+    /// Bender & Koschier 2015, divergence-free SPH: a constant-density and a
+    /// divergence-free pressure solve every substep (incompressible to `tolerance`).
+    #[serde(rename = "dfsph")]
+    Dfsph,
+}
+
+/// Named quality presets: points on the speed/accuracy curve. Tuned for tabletop scenes
+/// (fluid bodies of about 0.1–1 m); the values are in [`Quality::settings`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quality {
+    /// Coarse and fast: spacing 1 cm, loose tolerance.
+    Draft,
+    /// In between: spacing 6.7 mm.
+    Preview,
+    /// Fine: spacing 5 mm, the tolerance of SPlisHSPlasH's benchmark (0.05%).
+    Final,
 }
 
 /// Time stepping: fixed frames outside, CFL-limited substeps inside.
@@ -116,6 +137,17 @@ pub struct Solver {
     /// Most substeps one frame may take; past it the frame reports `capped`. Default 64.
     #[serde(default = "default_max_substeps")]
     pub max_substeps: u32,
+    /// `dfsph`: the constant-density solve stops once the mean predicted compression
+    /// (ρ* − ρ0)/ρ0 is at most this, dimensionless. Default 0.001 (0.1%).
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f32,
+    /// `dfsph`: the divergence-free solve stops once the mean predicted density change
+    /// over one substep, dt (Dρ/Dt)/ρ0, is at most this, dimensionless. Default 0.001.
+    #[serde(default = "default_tolerance")]
+    pub divergence_tolerance: f32,
+    /// `dfsph`: most iterations of each solve per substep. Default 100.
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: u32,
 }
 
 /// A box of fluid, metres, filled on the global lattice.
@@ -211,6 +243,12 @@ fn default_cfl() -> f32 {
 fn default_max_substeps() -> u32 {
     64
 }
+fn default_tolerance() -> f32 {
+    0.001
+}
+fn default_max_iterations() -> u32 {
+    100
+}
 
 impl Default for Fluid {
     fn default() -> Self {
@@ -235,6 +273,9 @@ impl Default for Solver {
             frame_dt: default_frame_dt(),
             cfl: default_cfl(),
             max_substeps: default_max_substeps(),
+            tolerance: default_tolerance(),
+            divergence_tolerance: default_tolerance(),
+            max_iterations: default_max_iterations(),
         }
     }
 }

@@ -3,7 +3,8 @@
 
 use super::error::SceneError;
 use super::lattice;
-use super::schema::{Emitter, Obstacle, Scene};
+use super::quality::apply_quality;
+use super::schema::{Emitter, Obstacle, Scene, SolverMethod};
 
 /// Configured maxima a scene is checked against.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,6 +36,13 @@ pub const MAX_OBSTACLES: usize = 64;
 pub const MAX_FRAME_DT: f32 = 1.0;
 /// Most substeps per frame a scene may allow.
 pub const MAX_SUBSTEPS: u32 = 100_000;
+/// `dfsph` tolerance range, dimensionless: below 1e-5 single precision cannot resolve the
+/// residual; above 0.1 the fluid is no longer incompressible in any useful sense.
+pub const MIN_TOLERANCE: f32 = 1e-5;
+/// Largest `dfsph` tolerance, dimensionless.
+pub const MAX_TOLERANCE: f32 = 0.1;
+/// Most `dfsph` solver iterations per substep a scene may allow.
+pub const MAX_ITERATIONS: u32 = 10_000;
 
 /// Resolved fluid parameters, all SI.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -269,15 +277,37 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
             format!("must be in 1..={MAX_SUBSTEPS}, got {}", s.max_substeps),
         ));
     }
+    for (field, tol) in [
+        ("solver.tolerance", s.tolerance),
+        ("solver.divergence_tolerance", s.divergence_tolerance),
+    ] {
+        let tol = positive(field, tol)?;
+        if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&tol) {
+            return Err(SceneError::invalid(
+                field,
+                format!("must be in [{MIN_TOLERANCE}, {MAX_TOLERANCE}], got {tol}"),
+            ));
+        }
+    }
+    if s.max_iterations == 0 || s.max_iterations > MAX_ITERATIONS {
+        return Err(SceneError::invalid(
+            "solver.max_iterations",
+            format!("must be in 1..={MAX_ITERATIONS}, got {}", s.max_iterations),
+        ));
+    }
     Ok(())
 }
 
 /// Refuses a scene whose fluid needs more substeps per frame than allowed even at rest:
-/// the CFL limit λ h / √k and the viscous limit 0.125 h² ρ0 / μ do not depend on the flow.
+/// the CFL limit λ h / √k (`muller2003` only: `dfsph` has no speed of sound) and the
+/// viscous limit 0.125 h² ρ0 / μ do not depend on the flow.
 fn check_substeps_at_rest(scene: &Scene, fluid: &FluidParams) -> Result<(), SceneError> {
     let s = &scene.solver;
     let h = fluid.kernel_radius as f64;
-    let mut dt = s.cfl as f64 * h / (fluid.stiffness as f64).sqrt();
+    let mut dt = match s.method {
+        SolverMethod::Muller2003 => s.cfl as f64 * h / (fluid.stiffness as f64).sqrt(),
+        SolverMethod::Dfsph => f64::INFINITY,
+    };
     if fluid.viscosity > 0.0 {
         dt = dt.min(0.125 * h * h * fluid.rest_density as f64 / fluid.viscosity as f64);
     }
@@ -361,6 +391,7 @@ fn check_obstacle(
 /// Validates a scene against `limits`, resolving its fluid parameters and counting its
 /// particles without allocating them.
 pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError> {
+    let scene = &apply_quality(scene)?;
     vec3("gravity", scene.gravity)?;
     let (dmin, dmax) = (scene.domain.min, scene.domain.max);
     check_box("domain", dmin, dmax, None)?;

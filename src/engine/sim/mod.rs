@@ -5,11 +5,15 @@
 //!   naive O(n²) reference search.
 //! - `kernels`: poly6, spiky gradient, viscosity Laplacian.
 //! - `density`: the density pass; `muller2003`: the paper's pressure and viscosity forces.
+//! - `dfsph`: Bender & Koschier 2015's incompressible solver, with `cubic` (its kernel and
+//!   the flat-wall integrals) and `walls` (the solid's share of density and pressure).
 //! - `boundary`: walls and obstacles as swept collisions; `emitter`: nozzles.
 //! - `simulation`: the frame/substep loop; `report`: health and per-frame reports.
 
 pub mod boundary;
+pub mod cubic;
 pub mod density;
+pub mod dfsph;
 pub mod emitter;
 pub mod error;
 pub mod grid;
@@ -19,6 +23,7 @@ pub mod neighbours;
 pub mod particles;
 pub mod report;
 pub mod simulation;
+pub mod walls;
 
 pub use error::SimError;
 pub use particles::Particles;

@@ -39,4 +39,11 @@ pub struct FrameReport {
     pub emitted: u32,
     /// Health at the end of the frame.
     pub health: Health,
+    /// `dfsph`: constant-density iterations summed over the frame's substeps.
+    pub density_iterations: u32,
+    /// `dfsph`: divergence-free iterations summed over the frame's substeps.
+    pub divergence_iterations: u32,
+    /// `dfsph`: mean predicted compression left by the last substep's density solve,
+    /// dimensionless (0 for `muller2003`).
+    pub solver_density_error: f32,
 }

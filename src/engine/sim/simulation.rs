@@ -6,7 +6,9 @@
 //! bit-identical at any thread count.
 
 use super::boundary::Boundary;
+use super::cubic::{CubicKernel, WallTable};
 use super::density::density_pass;
+use super::dfsph::{Dfsph, DfsphParams, DfsphStats};
 use super::emitter::EmitterState;
 use super::error::SimError;
 use super::grid::Grid;
@@ -15,6 +17,7 @@ use super::muller2003::{ForceParams, force_pass};
 use super::neighbours::{CHUNK, NeighbourLists};
 use super::particles::Particles;
 use super::report::{FrameReport, Health};
+use super::walls::WallDensity;
 use crate::engine::scene::{
     FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
 };
@@ -35,12 +38,16 @@ pub struct Simulation {
     boundary: Boundary,
     emitters: Vec<EmitterState>,
     force: ForceParams,
+    /// The incompressible solver's state, only for `dfsph` scenes.
+    dfsph: Option<Dfsph>,
     frame: u64,
     last_max_speed: f32,
     last_max_accel: f32,
     blowup_speed: f32,
     health: Health,
     failed: Option<SimError>,
+    /// What the last `dfsph` substep's solves did.
+    last_solve: DfsphStats,
 }
 
 impl Simulation {
@@ -64,7 +71,10 @@ impl Simulation {
             .map(|e| EmitterState::new(e, fluid.spacing))
             .collect();
         let gravity = Vec3::from_array(scene.gravity);
-        let SolverMethod::Muller2003 = scene.solver.method;
+        let dfsph = match scene.solver.method {
+            SolverMethod::Muller2003 => None,
+            SolverMethod::Dfsph => Some(new_dfsph(scene, &fluid, gravity)),
+        };
         let force = ForceParams {
             kernels: Kernels::new(fluid.kernel_radius),
             mass: fluid.mass,
@@ -102,12 +112,14 @@ impl Simulation {
             },
             emitters,
             force,
+            dfsph,
             frame: 0,
             last_max_speed: initial_speed,
             last_max_accel: gravity.length(),
             blowup_speed,
             health: Health::default(),
             failed: None,
+            last_solve: DfsphStats::default(),
             particles,
             valid,
         };
@@ -180,17 +192,28 @@ impl Simulation {
             ("neighbour offsets", offsets),
             ("neighbour indices", self.lists.heap_bytes() - offsets),
             ("grid", self.grid.heap_bytes()),
+            (
+                "dfsph",
+                self.dfsph.as_ref().map_or(0, |d| d.heap_bytes()),
+            ),
         ]
     }
 
     /// Largest stable substep for the current state, seconds: the CFL limit
     /// λ h / (v_max + c) with c = √k, the viscous limit 0.125 h² ρ0 / μ, and the force
     /// limit 0.25 √(h / a_max).
+    ///
+    /// `dfsph` has no speed of sound: its CFL limit is λ s / v_max with s the particle
+    /// spacing (as in Bender & Koschier and SPlisHSPlasH), with the same viscous and force
+    /// limits.
     pub fn dt_limit(&self) -> f32 {
         let f = &self.valid.fluid;
         let h = f.kernel_radius;
         let cfl = self.valid.scene.solver.cfl;
-        let mut dt = cfl * h / (self.last_max_speed + f.stiffness.sqrt());
+        let mut dt = match self.dfsph {
+            None => cfl * h / (self.last_max_speed + f.stiffness.sqrt()),
+            Some(_) => cfl * f.spacing / self.last_max_speed.max(1e-6),
+        };
         if f.viscosity > 0.0 {
             dt = dt.min(0.125 * h * h * f.rest_density / f.viscosity);
         }
@@ -232,6 +255,9 @@ impl Simulation {
                 return Err(e);
             }
             report.substeps += 1;
+            report.density_iterations += self.last_solve.density_iterations;
+            report.divergence_iterations += self.last_solve.divergence_iterations;
+            report.solver_density_error = self.last_solve.density_error;
             report.min_dt = report.min_dt.min(dt as f32);
             t += dt;
             if last {
@@ -268,6 +294,11 @@ impl Simulation {
             &mut p.density,
         );
         self.scratch.resize(n, Vec3::ZERO);
+        if self.dfsph.is_some() {
+            return self.dfsph_substep(t, dt);
+        }
+        let p = &self.particles;
+        let f = &self.force;
         let stats = force_pass(
             f,
             &p.position,
@@ -302,6 +333,41 @@ impl Simulation {
         Ok(())
     }
 
+    /// The `dfsph` half of a substep, after the density pass built the lists: the solves
+    /// turn a copy of the velocities into the kicked velocities the drift moves with.
+    fn dfsph_substep(&mut self, t: f64, dt: f64) -> Result<(), SimError> {
+        let p = &mut self.particles;
+        let solver = self.dfsph.as_mut().expect("dfsph scene");
+        self.scratch.copy_from_slice(&p.velocity);
+        let stats = solver.substep(
+            &p.position,
+            &mut self.scratch,
+            &mut p.density,
+            &self.lists,
+            dt as f32,
+        );
+        self.last_solve = stats;
+        if let Some(i) = stats.non_finite {
+            return Err(self.unstable(
+                t,
+                format!("particle {} got a non-finite velocity", self.particles.id[i]),
+            ));
+        }
+        let speed = stats.max_speed2.sqrt();
+        if speed > self.blowup_speed {
+            return Err(self.unstable(
+                t,
+                format!(
+                    "speed {speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
+                    self.blowup_speed
+                ),
+            ));
+        }
+        self.last_max_accel = stats.max_accel2.sqrt();
+        self.last_max_speed = self.drift(dt as f32);
+        Ok(())
+    }
+
     fn emit(&mut self, t: f64, t_end: f64) {
         let p = &mut self.particles;
         let rho0 = self.valid.fluid.rest_density;
@@ -327,6 +393,9 @@ impl Simulation {
         let keys: &mut [u32] = bytemuck::cast_slice_mut(&mut p.density);
         self.grid.sort(&p.position, keys, &mut self.perm);
         let perm = &self.perm;
+        if let Some(d) = &mut self.dfsph {
+            d.permute(perm);
+        }
         self.scratch.resize(n, Vec3::ZERO);
         for arr in [&mut p.position, &mut p.velocity] {
             self.scratch
@@ -404,6 +473,33 @@ impl Simulation {
         h.mean_neighbours = (self.lists.total() as f64 / n) as f32;
         h
     }
+}
+
+/// The `dfsph` solver for a scene: SPH mass calibrated on the resting lattice, the flat-wall
+/// table for the domain and obstacles.
+fn new_dfsph(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Dfsph {
+    let kernel = CubicKernel::new(fluid.kernel_radius);
+    let s = &scene.solver;
+    let params = DfsphParams {
+        kernel,
+        visc: Kernels::new(fluid.kernel_radius),
+        mass: fluid.mass / kernel.lattice_sum(fluid.spacing),
+        rest_density: fluid.rest_density,
+        viscosity: fluid.viscosity,
+        gravity,
+        tolerance: s.tolerance,
+        divergence_tolerance: s.divergence_tolerance,
+        max_iterations: s.max_iterations,
+    };
+    let walls = WallDensity {
+        min: Vec3::from_array(scene.domain.min),
+        max: Vec3::from_array(scene.domain.max),
+        open_top: scene.domain.open_top,
+        obstacles: scene.obstacles.clone(),
+        table: WallTable::new(&kernel),
+        h: fluid.kernel_radius,
+    };
+    Dfsph::new(params, walls)
 }
 
 #[cfg(test)]

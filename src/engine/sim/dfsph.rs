@@ -1,0 +1,393 @@
+//! Divergence-free SPH after Bender & Koschier 2015 ("Divergence-free smoothed particle
+//! hydrodynamics", SCA 2015), the incompressible solver beside `muller2003`.
+//!
+//! One substep, on the neighbour lists of the shared density pass:
+//! 1. cubic-spline density ρ_i and the factor 1/D_i with
+//!    D_i = |Σ_j m ∇W_ij + ρ0 ∇Φ_i|² + Σ_j |m ∇W_ij|² (the paper's α_i = ρ_i / D_i);
+//! 2. the divergence-free solve: κ_i/ρ_i = max(Dρ_i/Dt, 0) / (dt D_i) until the mean
+//!    dt Dρ/Dt / ρ0 is within `divergence_tolerance` (at least one iteration);
+//! 3. non-pressure accelerations (gravity, Müller's viscosity Laplacian) → v*;
+//! 4. the constant-density solve: κ_i/ρ_i = max(ρ_i + dt Dρ_i/Dt − ρ0, 0) / (dt² D_i) until
+//!    the mean predicted compression is within `tolerance` (at least two iterations);
+//! each iteration moves v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i ρ0 ∇Φ_i).
+//! The caller then drifts x += v dt. Both solves are warm-started with half of the last
+//! substep's summed κ/ρ (carried through the cell sort): the pressure field changes slowly,
+//! and half keeps an overshoot from one step from being repeated in the next.
+//!
+//! Walls and obstacles enter as ρ0 Φ_i and ρ0 ∇Φ_i ([`WallDensity`]); only the compression
+//! is corrected (κ ≥ 0), so free surfaces feel no pull. Every pass is a gather over fixed
+//! chunks and every residual is summed chunk by chunk in order: the iteration counts, and
+//! so the state, are the same at any thread count.
+
+use super::cubic::CubicKernel;
+use super::kernels::Kernels;
+use super::neighbours::{CHUNK, NeighbourLists};
+use super::walls::WallDensity;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Constants of the solver.
+#[derive(Clone, Debug)]
+pub struct DfsphParams {
+    /// Density and pressure kernel.
+    pub kernel: CubicKernel,
+    /// Kernels for the viscosity Laplacian (Müller's, as in `muller2003`).
+    pub visc: Kernels,
+    /// Mass in the SPH sums, kg: the particle mass over the resting lattice's kernel sum,
+    /// so a resting lattice reads exactly ρ0.
+    pub mass: f32,
+    /// Rest density ρ0, kg/m³.
+    pub rest_density: f32,
+    /// Dynamic viscosity μ, Pa·s.
+    pub viscosity: f32,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// Mean compression the density solve stops at, dimensionless.
+    pub tolerance: f32,
+    /// Mean per-step density change the divergence solve stops at, dimensionless.
+    pub divergence_tolerance: f32,
+    /// Most iterations of each solve per substep.
+    pub max_iterations: u32,
+}
+
+/// What one substep's solves did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DfsphStats {
+    /// Constant-density iterations.
+    pub density_iterations: u32,
+    /// Divergence-free iterations.
+    pub divergence_iterations: u32,
+    /// Mean predicted compression left after the density solve, dimensionless.
+    pub density_error: f32,
+    /// Largest non-pressure |a|², m²/s⁴.
+    pub max_accel2: f32,
+    /// Largest |v|² after the solves, m²/s².
+    pub max_speed2: f32,
+    /// A particle whose velocity became non-finite, if any.
+    pub non_finite: Option<usize>,
+}
+
+/// Solver state: per-particle factors and the warm-start pressures.
+#[derive(Clone, Debug)]
+pub struct Dfsph {
+    /// The constants.
+    pub params: DfsphParams,
+    walls: WallDensity,
+    /// 1 / D_i, m⁸/kg² (0 for a particle with nothing around it).
+    inv_d: Vec<f32>,
+    /// ρ0 ∇Φ_i, the solid's Σ_b m_b ∇W_ib, kg/m⁴.
+    wall_grad: Vec<Vec3>,
+    /// κ_i / ρ_i of the current iteration, m²/s² / (kg/m³).
+    kr: Vec<f32>,
+    /// Summed κ/ρ of the last density and divergence solves, in sorted particle order.
+    warm_density: Vec<f32>,
+    warm_divergence: Vec<f32>,
+    v_tmp: Vec<Vec3>,
+    gather: Vec<f32>,
+}
+
+/// Which solve a residual pass serves.
+#[derive(Clone, Copy, PartialEq)]
+enum Solve {
+    Divergence,
+    Density,
+}
+
+impl Dfsph {
+    /// A solver for these constants and this solid geometry.
+    pub fn new(params: DfsphParams, walls: WallDensity) -> Self {
+        Self {
+            params,
+            walls,
+            inv_d: Vec::new(),
+            wall_grad: Vec::new(),
+            kr: Vec::new(),
+            warm_density: Vec::new(),
+            warm_divergence: Vec::new(),
+            v_tmp: Vec::new(),
+            gather: Vec::new(),
+        }
+    }
+
+    /// Reorders the warm-start pressures after the cell sort (`sorted[k] = old[perm[k]]`);
+    /// particles emitted since the last substep start at zero.
+    pub fn permute(&mut self, perm: &[u32]) {
+        for arr in [&mut self.warm_density, &mut self.warm_divergence] {
+            arr.resize(perm.len(), 0.0);
+            self.gather.clear();
+            self.gather.extend(perm.iter().map(|&k| arr[k as usize]));
+            std::mem::swap(arr, &mut self.gather);
+        }
+    }
+
+    /// Bytes of heap the solver holds.
+    pub fn heap_bytes(&self) -> usize {
+        4 * (self.inv_d.capacity()
+            + self.kr.capacity()
+            + self.warm_density.capacity()
+            + self.warm_divergence.capacity()
+            + self.gather.capacity())
+            + 12 * (self.wall_grad.capacity() + self.v_tmp.capacity())
+    }
+
+    /// One substep's solves: rewrites `density` (kg/m³) and turns `v` (m/s) into the
+    /// divergence-free, density-corrected velocity to drift with.
+    pub fn substep(
+        &mut self,
+        positions: &[Vec3],
+        v: &mut [Vec3],
+        density: &mut [f32],
+        lists: &NeighbourLists,
+        dt: f32,
+    ) -> DfsphStats {
+        let mut stats = DfsphStats::default();
+        self.density_and_factors(positions, density, lists);
+        let div_tol = self.params.divergence_tolerance;
+        (stats.divergence_iterations, _) =
+            self.solve(Solve::Divergence, positions, v, density, lists, dt, div_tol);
+        stats.max_accel2 = self.non_pressure(positions, v, density, lists, dt);
+        let tol = self.params.tolerance;
+        (stats.density_iterations, stats.density_error) =
+            self.solve(Solve::Density, positions, v, density, lists, dt, tol);
+        for (i, vi) in v.iter().enumerate() {
+            let s2 = vi.length_squared();
+            if !s2.is_finite() {
+                stats.non_finite.get_or_insert(i);
+            }
+            stats.max_speed2 = stats.max_speed2.max(s2);
+        }
+        stats
+    }
+
+    fn density_and_factors(&mut self, x: &[Vec3], density: &mut [f32], lists: &NeighbourLists) {
+        let n = x.len();
+        self.inv_d.resize(n, 0.0);
+        self.wall_grad.resize(n, Vec3::ZERO);
+        let p = &self.params;
+        let walls = &self.walls;
+        density
+            .par_chunks_mut(CHUNK)
+            .zip(self.inv_d.par_chunks_mut(CHUNK))
+            .zip(self.wall_grad.par_chunks_mut(CHUNK))
+            .zip(lists.chunks.par_iter())
+            .enumerate()
+            .for_each(|(c, (((rho, inv_d), wg), list))| {
+                for k in 0..rho.len() {
+                    let i = c * CHUNK + k;
+                    let xi = x[i];
+                    let (mut w_sum, mut g_sum, mut g2) = (p.kernel.w(0.0), Vec3::ZERO, 0.0f32);
+                    for &j in list.of(k) {
+                        let d = xi - x[j as usize];
+                        let r = d.length();
+                        w_sum += p.kernel.w(r);
+                        let g = p.kernel.grad(d, r) * p.mass;
+                        g_sum += g;
+                        g2 += g.length_squared();
+                    }
+                    let (phi, grad_phi) = walls.at(xi);
+                    let gw = grad_phi * p.rest_density;
+                    rho[k] = p.mass * w_sum + p.rest_density * phi;
+                    wg[k] = gw;
+                    let d = (g_sum + gw).length_squared() + g2;
+                    inv_d[k] = if d > 1e-12 { 1.0 / d } else { 0.0 };
+                }
+            });
+    }
+
+    /// Iterates one solve to `tol` (or the cap); returns (iterations, final mean error).
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &mut self,
+        which: Solve,
+        x: &[Vec3],
+        v: &mut [Vec3],
+        density: &[f32],
+        lists: &NeighbourLists,
+        dt: f32,
+        tol: f32,
+    ) -> (u32, f32) {
+        let n = x.len();
+        let min_iterations = if which == Solve::Density { 2 } else { 1 };
+        let warm = match which {
+            Solve::Density => &mut self.warm_density,
+            Solve::Divergence => &mut self.warm_divergence,
+        };
+        warm.resize(n, 0.0);
+        warm.iter_mut().for_each(|k| *k *= 0.5);
+        apply(&self.params, x, v, lists, warm, &self.wall_grad, dt);
+        let mut iterations = 0;
+        loop {
+            let err = residual(
+                &self.params,
+                which,
+                x,
+                v,
+                density,
+                lists,
+                &self.inv_d,
+                &self.wall_grad,
+                dt,
+                &mut self.kr,
+            );
+            if (err <= tol && iterations >= min_iterations)
+                || iterations >= self.params.max_iterations
+                || n == 0
+            {
+                return (iterations, err);
+            }
+            apply(&self.params, x, v, lists, &self.kr, &self.wall_grad, dt);
+            let warm = match which {
+                Solve::Density => &mut self.warm_density,
+                Solve::Divergence => &mut self.warm_divergence,
+            };
+            warm.iter_mut().zip(&self.kr).for_each(|(w, k)| *w += k);
+            iterations += 1;
+        }
+    }
+
+    /// v ← v + dt (g + μ/ρ_i Σ m (v_j − v_i)/ρ_j ∇²W); returns the largest |a|².
+    fn non_pressure(
+        &mut self,
+        x: &[Vec3],
+        v: &mut [Vec3],
+        density: &[f32],
+        lists: &NeighbourLists,
+        dt: f32,
+    ) -> f32 {
+        let p = &self.params;
+        self.v_tmp.resize(x.len(), Vec3::ZERO);
+        let visc = p.viscosity * p.mass * p.visc.visc_lap_coef;
+        let vs: &[Vec3] = v;
+        let a2 = self
+            .v_tmp
+            .par_chunks_mut(CHUNK)
+            .zip(lists.chunks.par_iter())
+            .enumerate()
+            .map(|(c, (out, list))| {
+                let mut a2max = 0.0f32;
+                for (k, o) in out.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let (xi, vi) = (x[i], vs[i]);
+                    let mut f = Vec3::ZERO;
+                    if visc > 0.0 {
+                        for &j in list.of(k) {
+                            let j = j as usize;
+                            let r = (xi - x[j]).length();
+                            f += (vs[j] - vi) * ((p.visc.h - r) / density[j]);
+                        }
+                    }
+                    let a = f * (visc / density[i]) + p.gravity;
+                    a2max = a2max.max(a.length_squared());
+                    *o = vi + a * dt;
+                }
+                a2max
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold(0.0, f32::max);
+        v.copy_from_slice(&self.v_tmp);
+        a2
+    }
+}
+
+/// Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·ρ0 ∇Φ_i (the solid is at rest), kg/(m³ s).
+#[inline(always)]
+fn density_rate(
+    p: &DfsphParams,
+    i: usize,
+    neighbours: &[u32],
+    x: &[Vec3],
+    v: &[Vec3],
+    wall_grad: Vec3,
+) -> f32 {
+    let (xi, vi) = (x[i], v[i]);
+    let mut sum = vi.dot(wall_grad);
+    let mut acc = 0.0f32;
+    for &j in neighbours {
+        let j = j as usize;
+        let d = xi - x[j];
+        let r = d.length();
+        acc += (vi - v[j]).dot(p.kernel.grad(d, r));
+    }
+    sum += acc * p.mass;
+    sum
+}
+
+/// Writes κ_i/ρ_i for the next velocity update into `kr` and returns the mean error the
+/// solve is measured by.
+#[allow(clippy::too_many_arguments)]
+fn residual(
+    p: &DfsphParams,
+    which: Solve,
+    x: &[Vec3],
+    v: &[Vec3],
+    density: &[f32],
+    lists: &NeighbourLists,
+    inv_d: &[f32],
+    wall_grad: &[Vec3],
+    dt: f32,
+    kr: &mut Vec<f32>,
+) -> f32 {
+    kr.resize(x.len(), 0.0);
+    let rho0 = p.rest_density;
+    let sum: f64 = kr
+        .par_chunks_mut(CHUNK)
+        .zip(lists.chunks.par_iter())
+        .enumerate()
+        .map(|(c, (out, list))| {
+            let mut s = 0.0f64;
+            for (k, o) in out.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let rate = density_rate(p, i, list.of(k), x, v, wall_grad[i]);
+                let (err, kappa) = match which {
+                    Solve::Divergence => {
+                        let e = rate.max(0.0);
+                        (e * dt, e * inv_d[i] / dt)
+                    }
+                    Solve::Density => {
+                        let e = (density[i] + dt * rate - rho0).max(0.0);
+                        (e, e * inv_d[i] / (dt * dt))
+                    }
+                };
+                *o = kappa;
+                s += err as f64;
+            }
+            s
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .sum();
+    (sum / x.len().max(1) as f64 / rho0 as f64) as f32
+}
+
+/// v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i ρ0 ∇Φ_i).
+#[allow(clippy::too_many_arguments)]
+fn apply(
+    p: &DfsphParams,
+    x: &[Vec3],
+    v: &mut [Vec3],
+    lists: &NeighbourLists,
+    kr: &[f32],
+    wall_grad: &[Vec3],
+    dt: f32,
+) {
+    v.par_chunks_mut(CHUNK)
+        .zip(lists.chunks.par_iter())
+        .enumerate()
+        .for_each(|(c, (vs, list))| {
+            for (k, vi) in vs.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let (xi, ki) = (x[i], kr[i]);
+                let mut acc = Vec3::ZERO;
+                for &j in list.of(k) {
+                    let j = j as usize;
+                    let kj = kr[j];
+                    if ki + kj != 0.0 {
+                        let d = xi - x[j];
+                        acc += p.kernel.grad(d, d.length()) * (ki + kj);
+                    }
+                }
+                *vi -= (acc * p.mass + wall_grad[i] * ki) * dt;
+            }
+        });
+}

@@ -1,0 +1,181 @@
+//! The dam-break validation against Martin & Moyce 1952 (`data/martin_moyce_1952.csv`):
+//! a column of width a and height 2a (n² = 2) collapses along a dry floor; the surge front
+//! Z = x/a is compared with the experiment at T = t √(2g/a).
+//!
+//! The front is the largest x among particles with at least a quarter of a resting
+//! particle's neighbours (within h), so a lone droplet thrown ahead does not count. The
+//! error is the mean of |Z_sim − Z_exp| / Z_exp over the experiment's points with
+//! T ∈ [0.8, 3.3], Z_sim interpolated linearly between frames.
+
+use crate::engine::scene::{Quality, Scene, SolverMethod, preset};
+use crate::engine::sim::{SimError, Simulation};
+use std::time::Instant;
+
+/// The experiment's (T, Z) points, from the CSV in `data/`.
+pub fn martin_moyce() -> Vec<(f64, f64)> {
+    include_str!("../../data/martin_moyce_1952.csv")
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('T'))
+        .filter_map(|l| {
+            let (t, z) = l.split_once(',')?;
+            Some((t.trim().parse().ok()?, z.trim().parse().ok()?))
+        })
+        .collect()
+}
+
+/// The window of T the error is taken over.
+pub const T_WINDOW: (f64, f64) = (0.8, 3.3);
+/// Column width a of the dam-break preset, metres.
+pub const COLUMN_WIDTH: f64 = 0.1;
+/// Dynamic viscosity of the validation runs, Pa·s: far above water's 0.001 (which SPH at
+/// these resolutions cannot resolve) but 40× below the preset's artificial 2.0, whose
+/// drag slows the front by tens of percent.
+pub const VALIDATION_VISCOSITY: f32 = 0.05;
+
+/// The dam-break preset with a solver and a quality preset applied, frames of 5 ms (so
+/// the front is sampled every ΔT = 0.07).
+pub fn dam_break_scene(method: SolverMethod, quality: Quality) -> Scene {
+    let mut s = preset("dam_break").expect("dam_break preset exists");
+    s.fluid.particle_spacing = None;
+    s.fluid.kernel_ratio = None;
+    s.fluid.viscosity = VALIDATION_VISCOSITY;
+    s.quality = Some(quality);
+    s.solver.method = method;
+    s.solver.frame_dt = 0.005;
+    s.solver.max_substeps = 256;
+    s
+}
+
+/// The front position x (metres) of a simulation: the farthest particle with at least a
+/// quarter of the resting lattice's neighbour count.
+pub fn front_position(sim: &Simulation) -> f32 {
+    let min = (0.25 * (sim.fluid().expected_neighbours() - 1.0)).round() as usize;
+    let lists = sim.neighbours();
+    let p = sim.particles();
+    (0..p.len())
+        .filter(|&i| lists.of(i).len() >= min)
+        .map(|i| p.position[i].x)
+        .fold(0.0, f32::max)
+}
+
+/// What one validation run measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DamBreakRun {
+    /// Fluid particles.
+    pub particles: usize,
+    /// Substeps taken in all.
+    pub substeps: u64,
+    /// Simulated time, seconds.
+    pub simulated: f64,
+    /// Wall-clock time of the stepping, seconds.
+    pub wall: f64,
+    /// (T, Z) after every frame.
+    pub front: Vec<(f64, f64)>,
+    /// Mean |Z_sim − Z_exp| / Z_exp over the experiment's points in [`T_WINDOW`].
+    pub front_error: f64,
+    /// Mean over frames of the mean compression max(0, ρ/ρ0 − 1), dimensionless.
+    pub mean_density_error: f64,
+    /// Largest compression seen in any frame, dimensionless.
+    pub max_density_error: f64,
+    /// Mean pressure (constant-density) iterations per substep (`dfsph`; 0 otherwise).
+    pub density_iterations: f64,
+    /// Mean divergence iterations per substep (`dfsph`; 0 otherwise).
+    pub divergence_iterations: f64,
+}
+
+/// Runs `scene` (a dam break with its column against x = min) until T = 3.4 and compares
+/// its front with the experiment.
+pub fn run_dam_break(scene: &Scene) -> Result<DamBreakRun, String> {
+    let mut sim = Simulation::from_scene(scene, &Default::default()).map_err(|e| e.to_string())?;
+    let g = 9.8f64;
+    let t_scale = (2.0 * g / COLUMN_WIDTH).sqrt();
+    let t_end = 3.4 / t_scale;
+    let mut run = DamBreakRun {
+        particles: sim.particles().len(),
+        substeps: 0,
+        simulated: 0.0,
+        wall: 0.0,
+        // No neighbour lists before the first step; the column starts at Z = 1.
+        front: vec![(0.0, 1.0)],
+        front_error: 0.0,
+        mean_density_error: 0.0,
+        max_density_error: 0.0,
+        density_iterations: 0.0,
+        divergence_iterations: 0.0,
+    };
+    let (mut dens_sum, mut iters, mut div_iters) = (0.0f64, 0u64, 0u64);
+    let start = Instant::now();
+    while sim.time() < t_end {
+        let r = sim.step_frame().map_err(|e: SimError| e.to_string())?;
+        if r.health.escaped != 0 {
+            return Err(format!("{} particles escaped", r.health.escaped));
+        }
+        run.substeps += r.substeps as u64;
+        iters += r.density_iterations as u64;
+        div_iters += r.divergence_iterations as u64;
+        dens_sum += r.health.mean_density_deviation as f64;
+        run.max_density_error = run
+            .max_density_error
+            .max(r.health.max_density_deviation as f64);
+        let x = front_position(&sim) as f64;
+        run.front.push((sim.time() * t_scale, x / COLUMN_WIDTH));
+    }
+    run.wall = start.elapsed().as_secs_f64();
+    run.simulated = sim.time();
+    let frames = (run.front.len() - 1).max(1) as f64;
+    run.mean_density_error = dens_sum / frames;
+    run.density_iterations = iters as f64 / run.substeps.max(1) as f64;
+    run.divergence_iterations = div_iters as f64 / run.substeps.max(1) as f64;
+    run.front_error = front_error(&run.front);
+    Ok(run)
+}
+
+/// Mean relative front error against the experiment over [`T_WINDOW`].
+pub fn front_error(front: &[(f64, f64)]) -> f64 {
+    let points: Vec<_> = martin_moyce()
+        .into_iter()
+        .filter(|&(t, _)| (T_WINDOW.0..=T_WINDOW.1).contains(&t))
+        .collect();
+    let sum: f64 = points
+        .iter()
+        .map(|&(t, z)| (interpolate(front, t) - z).abs() / z)
+        .sum();
+    sum / points.len() as f64
+}
+
+fn interpolate(series: &[(f64, f64)], t: f64) -> f64 {
+    let k = series.partition_point(|&(ts, _)| ts < t);
+    if k == 0 {
+        return series[0].1;
+    }
+    if k >= series.len() {
+        return series[series.len() - 1].1;
+    }
+    let ((t0, z0), (t1, z1)) = (series[k - 1], series[k]);
+    z0 + (z1 - z0) * (t - t0) / (t1 - t0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_experiment_has_four_points_in_the_window() {
+        let d = martin_moyce();
+        assert_eq!(d.len(), 15);
+        assert_eq!(d[0], (0.832, 1.217));
+        let n = d
+            .iter()
+            .filter(|&&(t, _)| (T_WINDOW.0..=T_WINDOW.1).contains(&t))
+            .count();
+        assert_eq!(n, 4);
+    }
+
+    #[test]
+    fn the_experiment_itself_scores_zero_and_a_10_percent_lead_scores_10_percent() {
+        let d = martin_moyce();
+        assert!(front_error(&d) < 1e-12);
+        let ahead: Vec<_> = d.iter().map(|&(t, z)| (t, z * 1.1)).collect();
+        assert!((front_error(&ahead) - 0.1).abs() < 1e-9);
+    }
+}
