@@ -1,5 +1,4 @@
-//! The cubic spline kernel (Monaghan 1992) that `dfsph` uses for density and pressure, and
-//! its integrals over a solid half-space, the walls' share of a particle's density.
+//! The cubic spline kernel (Monaghan 1992) that `dfsph` uses for density and pressure.
 //!
 //! Why not poly6/spiky as `muller2003` does: DFSPH's pressure solve predicts the density
 //! change from the same kernel's gradient that moves the particles, so density and gradient
@@ -78,60 +77,21 @@ impl CubicKernel {
         }
         (sum * (s as f64).powi(3)) as f32
     }
-}
 
-/// Φ(d) = ∫ W over the solid half-space below a plane at distance d, and its derivative,
-/// tabulated on [0, h]: a continuous stand-in for a wall of Akinci boundary particles (the
-/// planar case of Koschier & Bender 2017's density maps). ρ0 Φ is the wall's density
-/// contribution; ρ0 Φ'(d) n (n the wall normal into the fluid) its Σ_b m_b ∇W_ib.
-#[derive(Clone, Debug, PartialEq)]
-pub struct WallTable {
-    h: f32,
-    /// Samples of Φ at d = k h / (N − 1).
-    phi: Vec<f32>,
-    /// Samples of dΦ/dd (≤ 0), 1/m.
-    dphi: Vec<f32>,
-}
-
-const SAMPLES: usize = 257;
-
-impl WallTable {
-    /// Integrates the kernel numerically: A(z) = 2π ∫_z^h W(r) r dr is the kernel's
-    /// integral over a plane at height z, and Φ(d) = ∫_d^h A(z) dz, so Φ' = −A.
-    pub fn new(kernel: &CubicKernel) -> Self {
-        let h = kernel.h as f64;
-        let fine = 64 * (SAMPLES - 1);
-        let dz = h / fine as f64;
-        // A on the fine grid, integrating inwards from h with the trapezoid rule.
-        let mut area = vec![0.0f64; fine + 1];
-        for k in (0..fine).rev() {
-            let (r0, r1) = (k as f64 * dz, (k + 1) as f64 * dz);
-            let f = |r: f64| kernel.w(r as f32) as f64 * r;
-            area[k] = area[k + 1] + 2.0 * std::f64::consts::PI * 0.5 * (f(r0) + f(r1)) * dz;
+    /// Σ |∇W(k s)|² over the integer lattice of spacing `s` (metres), 1/m⁸: the scale of
+    /// DFSPH's factor D for a resting particle (times the mass squared).
+    pub fn lattice_grad_sq(&self, s: f32) -> f32 {
+        let n = (self.h / s).ceil() as i32;
+        let mut sum = 0.0f64;
+        for x in -n..=n {
+            for y in -n..=n {
+                for z in -n..=n {
+                    let d = Vec3::new(x as f32, y as f32, z as f32) * s;
+                    sum += self.grad(d, d.length()).length_squared() as f64;
+                }
+            }
         }
-        let mut phi_fine = vec![0.0f64; fine + 1];
-        for k in (0..fine).rev() {
-            phi_fine[k] = phi_fine[k + 1] + 0.5 * (area[k] + area[k + 1]) * dz;
-        }
-        let step = fine / (SAMPLES - 1);
-        Self {
-            h: kernel.h,
-            phi: (0..SAMPLES).map(|k| phi_fine[k * step] as f32).collect(),
-            dphi: (0..SAMPLES).map(|k| -area[k * step] as f32).collect(),
-        }
-    }
-
-    /// (Φ(d), Φ'(d)) for a particle `d` metres from the wall; d < 0 (inside) reads as 0.
-    #[inline]
-    pub fn eval(&self, d: f32) -> (f32, f32) {
-        if d >= self.h {
-            return (0.0, 0.0);
-        }
-        let u = d.max(0.0) / self.h * (SAMPLES - 1) as f32;
-        let k = (u as usize).min(SAMPLES - 2);
-        let t = u - k as f32;
-        let lerp = |a: &[f32]| a[k] + (a[k + 1] - a[k]) * t;
-        (lerp(&self.phi), lerp(&self.dphi))
+        sum as f32
     }
 }
 
@@ -140,16 +100,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_kernel_integrates_to_one_and_a_half_space_to_one_half() {
+    fn the_kernel_integrates_to_one() {
         let k = CubicKernel::new(0.02);
-        let t = WallTable::new(&k);
-        // Φ(0) is half of ∫ W over all space.
-        assert!((t.eval(0.0).0 - 0.5).abs() < 1e-4, "{:?}", t.eval(0.0));
-        assert_eq!(t.eval(0.02), (0.0, 0.0));
-        // Φ' is the negative plane integral; check against a finite difference of Φ.
-        let d = 0.007;
-        let fd = (t.eval(d + 1e-4).0 - t.eval(d - 1e-4).0) / 2e-4;
-        assert!((fd - t.eval(d).1).abs() < 1e-3 * fd.abs(), "{fd} vs {:?}", t.eval(d));
+        let n = 20_000;
+        let dr = 0.02 / n as f64;
+        let sum: f64 = (0..n)
+            .map(|i| {
+                let r = (i as f64 + 0.5) * dr;
+                4.0 * std::f64::consts::PI * r * r * k.w(r as f32) as f64 * dr
+            })
+            .sum();
+        assert!((sum - 1.0).abs() < 1e-5, "{sum}");
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! bit-identical at any thread count.
 
 use super::boundary::Boundary;
-use super::cubic::{CubicKernel, WallTable};
+use super::cubic::CubicKernel;
 use super::density::density_pass;
 use super::dfsph::{Dfsph, DfsphParams, DfsphStats};
 use super::emitter::EmitterState;
@@ -475,15 +475,17 @@ impl Simulation {
     }
 }
 
-/// The `dfsph` solver for a scene: SPH mass calibrated on the resting lattice, the flat-wall
-/// table for the domain and obstacles.
+/// The `dfsph` solver for a scene: SPH mass calibrated on the resting lattice, boundary
+/// points on the same lattice.
 fn new_dfsph(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Dfsph {
     let kernel = CubicKernel::new(fluid.kernel_radius);
     let s = &scene.solver;
+    let mass = fluid.mass / kernel.lattice_sum(fluid.spacing);
     let params = DfsphParams {
         kernel,
         visc: Kernels::new(fluid.kernel_radius),
-        mass: fluid.mass / kernel.lattice_sum(fluid.spacing),
+        mass,
+        min_factor: 0.01 * mass * mass * kernel.lattice_grad_sq(fluid.spacing),
         rest_density: fluid.rest_density,
         viscosity: fluid.viscosity,
         gravity,
@@ -496,8 +498,8 @@ fn new_dfsph(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Dfsph {
         max: Vec3::from_array(scene.domain.max),
         open_top: scene.domain.open_top,
         obstacles: scene.obstacles.clone(),
-        table: WallTable::new(&kernel),
-        h: fluid.kernel_radius,
+        spacing: fluid.spacing,
+        kernel,
     };
     Dfsph::new(params, walls)
 }
