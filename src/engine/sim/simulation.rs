@@ -24,6 +24,13 @@ use crate::engine::scene::{
 use glam::Vec3;
 use rayon::prelude::*;
 
+/// Floor on the speed in `dfsph`'s CFL limit, m/s. The solves predict the density change
+/// linearly; with steps of 10 ms a resting 10 cm tank at 1 cm spacing (v ≈ 0, so no CFL
+/// bound) overshot that prediction and started to slosh at metres per second, while at
+/// 4 ms it stayed at rest. The floor gives λ s / (1 m/s), 4 ms at 1 cm and λ = 0.4, the
+/// same role as SPlisHSPlasH's 5 ms cap on its CFL step, scaled with the resolution.
+pub const DFSPH_REFERENCE_SPEED: f32 = 1.0;
+
 /// A running SPH simulation of one validated scene.
 #[derive(Debug)]
 pub struct Simulation {
@@ -203,16 +210,16 @@ impl Simulation {
     /// λ h / (v_max + c) with c = √k, the viscous limit 0.125 h² ρ0 / μ, and the force
     /// limit 0.25 √(h / a_max).
     ///
-    /// `dfsph` has no speed of sound: its CFL limit is λ s / v_max with s the particle
-    /// spacing (as in Bender & Koschier and SPlisHSPlasH), with the same viscous and force
-    /// limits.
+    /// `dfsph` has no speed of sound: its CFL limit is λ s / max(v_max, 1 m/s) with s the
+    /// particle spacing (as in Bender & Koschier and SPlisHSPlasH), with the same viscous
+    /// and force limits; see [`DFSPH_REFERENCE_SPEED`].
     pub fn dt_limit(&self) -> f32 {
         let f = &self.valid.fluid;
         let h = f.kernel_radius;
         let cfl = self.valid.scene.solver.cfl;
         let mut dt = match self.dfsph {
             None => cfl * h / (self.last_max_speed + f.stiffness.sqrt()),
-            Some(_) => cfl * f.spacing / self.last_max_speed.max(1e-6),
+            Some(_) => cfl * f.spacing / self.last_max_speed.max(DFSPH_REFERENCE_SPEED),
         };
         if f.viscosity > 0.0 {
             dt = dt.min(0.125 * h * h * f.rest_density / f.viscosity);
