@@ -3,6 +3,7 @@
 mod mesh;
 mod presets;
 mod simulate;
+mod tradeoff;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +25,8 @@ enum Command {
     Mesh(mesh::Args),
     /// List the built-in scenes, or print one as JSON to copy and edit.
     Presets(presets::Args),
+    /// Measure the speed/accuracy trade: dam break × solvers × quality presets.
+    Tradeoff(tradeoff::Args),
 }
 
 /// Runs the CLI; returns the process exit code.
@@ -38,6 +41,7 @@ pub fn run() -> std::process::ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Mesh(args) => mesh::run(args),
         Command::Presets(args) => presets::run(args),
+        Command::Tradeoff(args) => tradeoff::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

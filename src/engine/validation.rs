@@ -81,6 +81,10 @@ pub struct DamBreakRun {
     pub density_iterations: f64,
     /// Mean divergence iterations per substep (`dfsph`; 0 otherwise).
     pub divergence_iterations: f64,
+    /// Particle positions at the end, metres (for surface timings).
+    pub final_positions: Vec<glam::Vec3>,
+    /// Particle spacing of the run, metres.
+    pub spacing: f32,
 }
 
 /// Runs `scene` (a dam break with its column against x = min) until T = 3.4 and compares
@@ -102,6 +106,8 @@ pub fn run_dam_break(scene: &Scene) -> Result<DamBreakRun, String> {
         max_density_error: 0.0,
         density_iterations: 0.0,
         divergence_iterations: 0.0,
+        final_positions: Vec::new(),
+        spacing: sim.fluid().spacing,
     };
     let (mut dens_sum, mut iters, mut div_iters) = (0.0f64, 0u64, 0u64);
     let start = Instant::now();
@@ -127,6 +133,7 @@ pub fn run_dam_break(scene: &Scene) -> Result<DamBreakRun, String> {
     run.density_iterations = iters as f64 / run.substeps.max(1) as f64;
     run.divergence_iterations = div_iters as f64 / run.substeps.max(1) as f64;
     run.front_error = front_error(&run.front);
+    run.final_positions = sim.particles().position.clone();
     Ok(run)
 }
 

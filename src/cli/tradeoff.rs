@@ -1,0 +1,202 @@
+//! `toonwater tradeoff [--quick] [--out DIR]`: the dam break across solvers × quality
+//! presets, measured: particles, wall seconds per simulated second, front error against
+//! Martin & Moyce 1952, density error, surface time per frame. Prints a table and writes
+//! `tradeoff.csv` and `tradeoff.png` (front error against cost, one point per run).
+
+use image::{Rgb, RgbImage};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+use toonwater::engine::scene::{Quality, SolverMethod};
+use toonwater::engine::surface::{SurfaceParams, extract};
+use toonwater::engine::validation::{DamBreakRun, dam_break_scene, run_dam_break};
+
+/// Arguments of `tradeoff`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Only the `draft` and `preview` presets (about 15 s instead of a minute).
+    #[arg(long)]
+    quick: bool,
+    /// Directory for `tradeoff.csv` and `tradeoff.png` (created if missing).
+    #[arg(long, default_value = "target/tradeoff")]
+    out: PathBuf,
+}
+
+/// One configuration's measurements.
+struct Row {
+    solver: &'static str,
+    quality: Quality,
+    run: DamBreakRun,
+    surface_ms: f64,
+}
+
+impl Row {
+    fn wall_per_sim(&self) -> f64 {
+        self.run.wall / self.run.simulated
+    }
+    fn particle_steps_per_s(&self) -> f64 {
+        self.run.particles as f64 * self.run.substeps as f64 / self.run.wall
+    }
+}
+
+pub fn run(args: Args) -> Result<(), String> {
+    let qualities: &[Quality] = if args.quick {
+        &Quality::ALL[..2]
+    } else {
+        &Quality::ALL
+    };
+    let mut rows = Vec::new();
+    for (solver, method) in [
+        ("muller2003", SolverMethod::Muller2003),
+        ("dfsph", SolverMethod::Dfsph),
+    ] {
+        for &quality in qualities {
+            let scene = dam_break_scene(method, quality);
+            let run = run_dam_break(&scene).map_err(|e| format!("{solver} {quality:?}: {e}"))?;
+            let surface_ms = surface_ms(&run, quality)?;
+            let row = Row {
+                solver,
+                quality,
+                run,
+                surface_ms,
+            };
+            eprintln!(
+                "{solver} {}: {:.1} s wall, front error {:.1}%",
+                quality.name(),
+                row.run.wall,
+                100.0 * row.run.front_error
+            );
+            rows.push(row);
+        }
+    }
+    let table = table(&rows);
+    print!("{table}");
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let csv = args.out.join("tradeoff.csv");
+    std::fs::write(&csv, csv_text(&rows)).map_err(|e| format!("{}: {e}", csv.display()))?;
+    let png = args.out.join("tradeoff.png");
+    plot(&rows)
+        .save(&png)
+        .map_err(|e| format!("{}: {e}", png.display()))?;
+    println!("wrote {} and {}", csv.display(), png.display());
+    Ok(())
+}
+
+/// Mean time of three surface extractions of the final state, milliseconds, with the
+/// quality's cell size.
+fn surface_ms(run: &DamBreakRun, quality: Quality) -> Result<f64, String> {
+    let mut params = SurfaceParams::for_spacing(run.spacing);
+    params.cell_size = run.spacing * quality.settings().surface_cell_ratio;
+    let start = Instant::now();
+    for _ in 0..3 {
+        extract(&run.final_positions, None, &params).map_err(|e| e.to_string())?;
+    }
+    Ok(start.elapsed().as_secs_f64() * 1000.0 / 3.0)
+}
+
+const HEADER: [&str; 11] = [
+    "solver",
+    "quality",
+    "particles",
+    "substeps",
+    "wall_s_per_sim_s",
+    "particle_steps_per_s",
+    "front_error_pct",
+    "mean_density_error_pct",
+    "max_density_error_pct",
+    "pressure_iters_per_step",
+    "surface_ms_per_frame",
+];
+
+fn fields(r: &Row) -> [String; 11] {
+    [
+        r.solver.to_string(),
+        r.quality.name().to_string(),
+        r.run.particles.to_string(),
+        r.run.substeps.to_string(),
+        format!("{:.2}", r.wall_per_sim()),
+        format!("{:.3e}", r.particle_steps_per_s()),
+        format!("{:.2}", 100.0 * r.run.front_error),
+        format!("{:.3}", 100.0 * r.run.mean_density_error),
+        format!("{:.2}", 100.0 * r.run.max_density_error),
+        format!("{:.1}", r.run.density_iterations),
+        format!("{:.1}", r.surface_ms),
+    ]
+}
+
+fn table(rows: &[Row]) -> String {
+    let mut out = format!("| {} |\n", HEADER.join(" | "));
+    let _ = writeln!(out, "|{}", "---|".repeat(HEADER.len()));
+    for r in rows {
+        let _ = writeln!(out, "| {} |", fields(r).join(" | "));
+    }
+    out
+}
+
+fn csv_text(rows: &[Row]) -> String {
+    let mut out = HEADER.join(",") + "\n";
+    for r in rows {
+        out += &(fields(r).join(",") + "\n");
+    }
+    out
+}
+
+/// Front error (%) against log10(wall s per simulated s): red `muller2003`, blue
+/// `dfsph`; the dot grows from draft to final. Grid lines every decade of cost and every
+/// 5% of error.
+fn plot(rows: &[Row]) -> RgbImage {
+    let (w, h, m) = (640u32, 420u32, 40i64);
+    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    let cost: Vec<f64> = rows.iter().map(|r| r.wall_per_sim().log10()).collect();
+    let err: Vec<f64> = rows.iter().map(|r| 100.0 * r.run.front_error).collect();
+    let (x0, x1) = (
+        cost.iter().cloned().fold(f64::INFINITY, f64::min).floor(),
+        cost.iter().cloned().fold(f64::NEG_INFINITY, f64::max).ceil(),
+    );
+    let y1 = (err.iter().cloned().fold(0.0, f64::max) / 5.0).ceil().max(1.0) * 5.0;
+    let px = |c: f64| m + ((c - x0) / (x1 - x0).max(1.0) * (w as i64 - 2 * m) as f64) as i64;
+    let py = |e: f64| h as i64 - m - (e / y1 * (h as i64 - 2 * m) as f64) as i64;
+    let put = |x: i64, y: i64, c: Rgb<u8>, img: &mut RgbImage| {
+        if x >= 0 && y >= 0 && x < w as i64 && y < h as i64 {
+            img.put_pixel(x as u32, y as u32, c);
+        }
+    };
+    let grey = Rgb([220, 220, 220]);
+    let mut d = x0;
+    while d <= x1 {
+        for y in m..h as i64 - m {
+            put(px(d), y, grey, &mut img);
+        }
+        d += 1.0;
+    }
+    let mut e = 0.0;
+    while e <= y1 {
+        for x in m..w as i64 - m {
+            put(x, py(e), grey, &mut img);
+        }
+        e += 5.0;
+    }
+    for x in m..w as i64 - m {
+        put(x, h as i64 - m, Rgb([0, 0, 0]), &mut img);
+    }
+    for y in m..h as i64 - m {
+        put(m, y, Rgb([0, 0, 0]), &mut img);
+    }
+    for (k, r) in rows.iter().enumerate() {
+        let colour = if r.solver == "dfsph" {
+            Rgb([30, 90, 220])
+        } else {
+            Rgb([220, 50, 40])
+        };
+        let radius = 3 + 2 * Quality::ALL.iter().position(|&q| q == r.quality).unwrap_or(0) as i64;
+        let (cx, cy) = (px(cost[k]), py(err[k]));
+        for dy in -radius..=radius {
+            for dx in -radius..=radius {
+                if dx * dx + dy * dy <= radius * radius {
+                    put(cx + dx, cy + dy, colour, &mut img);
+                }
+            }
+        }
+    }
+    img
+}
