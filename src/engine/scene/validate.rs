@@ -298,15 +298,24 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
     Ok(())
 }
 
-/// Refuses a scene whose fluid needs more substeps per frame than allowed even at rest:
-/// the CFL limit λ h / √k (`muller2003` only: `dfsph` has no speed of sound) and the
-/// viscous limit 0.125 h² ρ0 / μ do not depend on the flow.
+/// Refuses a scene whose fluid needs more substeps per frame than allowed from the start:
+/// the CFL limit λ h / (v0 + √k) (`muller2003`) or λ s / max(v0, 1 m/s) (`dfsph`, which has
+/// no speed of sound), with v0 the fastest initial or jet speed, and the viscous limit
+/// 0.125 h² ρ0 / μ.
 fn check_substeps_at_rest(scene: &Scene, fluid: &FluidParams) -> Result<(), SceneError> {
     let s = &scene.solver;
     let h = fluid.kernel_radius as f64;
+    // The fastest speed the scene starts with (blocks, balls, jets) bounds the first
+    // frames' CFL step as surely as the speed of sound does.
+    let speed = |v: [f32; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() as f64;
+    let v0 = (scene.blocks.iter().map(|b| speed(b.velocity)))
+        .chain(scene.spheres.iter().map(|b| speed(b.velocity)))
+        .chain(scene.emitters.iter().map(|e| e.speed as f64))
+        .fold(0.0, f64::max);
     let mut dt = match s.method {
-        SolverMethod::Muller2003 => s.cfl as f64 * h / (fluid.stiffness as f64).sqrt(),
-        SolverMethod::Dfsph => f64::INFINITY,
+        SolverMethod::Muller2003 => s.cfl as f64 * h / (v0 + (fluid.stiffness as f64).sqrt()),
+        // The floor matches the simulation's `DFSPH_REFERENCE_SPEED` (1 m/s).
+        SolverMethod::Dfsph => s.cfl as f64 * fluid.spacing as f64 / v0.max(1.0),
     };
     if fluid.viscosity > 0.0 {
         dt = dt.min(0.125 * h * h * fluid.rest_density as f64 / fluid.viscosity as f64);
@@ -316,9 +325,10 @@ fn check_substeps_at_rest(scene: &Scene, fluid: &FluidParams) -> Result<(), Scen
         return Err(SceneError::invalid(
             "solver.max_substeps",
             format!(
-                "is {}, but this fluid needs at least {needed:.0} substeps per frame even at rest \
-                 (largest stable substep {dt:.3e} s with stiffness {} and viscosity {}); raise \
-                 max_substeps, shorten frame_dt, or soften the fluid",
+                "is {}, but this scene needs at least {needed:.0} substeps per frame from the \
+                 start (largest stable substep {dt:.3e} s with stiffness {}, viscosity {} and \
+                 initial speed {v0} m/s); raise max_substeps, shorten frame_dt, or soften the \
+                 fluid",
                 s.max_substeps, fluid.stiffness, fluid.viscosity
             ),
         ));
