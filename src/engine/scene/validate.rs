@@ -407,7 +407,6 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
     check_box("domain", dmin, dmax, None)?;
     let fluid = resolve_fluid(scene)?;
     check_solver(scene)?;
-    check_substeps_at_rest(scene, &fluid)?;
     let jitter = finite("jitter", scene.jitter)?;
     if !(0.0..0.5).contains(&jitter) {
         return Err(SceneError::invalid(
@@ -475,6 +474,8 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
             });
         }
     }
+    // After the shapes and jets: their speeds must be known to be finite.
+    check_substeps_at_rest(scene, &fluid)?;
     let initial = lattice::count_initial(scene, &fluid, limit as u64 - total, limit)?;
     Ok(ValidScene {
         scene: scene.clone(),
