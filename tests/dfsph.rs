@@ -70,7 +70,10 @@ fn the_dam_break_keeps_mass_exact_and_every_particle_inside() {
     for _ in 0..60 {
         let r = sim.step_frame().unwrap();
         assert_eq!(r.health.escaped, 0, "frame {}", r.frame);
-        assert!(r.density_iterations >= 2 * r.substeps, "two density iterations per substep");
+        assert!(
+            r.density_iterations >= 2 * r.substeps,
+            "two density iterations per substep"
+        );
         let p = sim.particles();
         assert_eq!(p.len(), n);
         let mut ids = p.id.clone();
@@ -127,8 +130,16 @@ fn dfsph_is_bit_identical_at_one_and_two_threads() {
             }
             let p = sim.particles();
             let mut bits: Vec<u32> = p.id.clone();
-            bits.extend(p.position.iter().flat_map(|x| x.to_array().map(f32::to_bits)));
-            bits.extend(p.velocity.iter().flat_map(|x| x.to_array().map(f32::to_bits)));
+            bits.extend(
+                p.position
+                    .iter()
+                    .flat_map(|x| x.to_array().map(f32::to_bits)),
+            );
+            bits.extend(
+                p.velocity
+                    .iter()
+                    .flat_map(|x| x.to_array().map(f32::to_bits)),
+            );
             bits
         })
     };

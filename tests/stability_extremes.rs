@@ -126,7 +126,10 @@ fn viscosity_1000x_nominal_runs_stably_when_the_substep_cap_allows() {
 #[test]
 fn stiffness_tiny_runs_stably_as_a_soft_gas() {
     // k = 0.01 m²/s²: the cube slumps and compresses; muller2003 only (dfsph ignores k).
-    let sim = assert_runs_stably(&cube("muller2003", |v| v["fluid"]["stiffness"] = json!(0.01)), 40);
+    let sim = assert_runs_stably(
+        &cube("muller2003", |v| v["fluid"]["stiffness"] = json!(0.01)),
+        40,
+    );
     assert!(sim.health().max_density_deviation > 0.05);
 }
 
@@ -197,7 +200,8 @@ fn nearly_overlapping_particles_from_maximal_jitter_run_stably() {
 fn a_block_through_an_obstacle_fills_around_it_and_runs_stably() {
     both(|m| {
         let s = cube(m, |v| {
-            v["obstacles"] = json!([{ "shape": "box", "min": [0.02, 0.02, 0.0], "max": [0.04, 0.04, 0.1] }]);
+            v["obstacles"] =
+                json!([{ "shape": "box", "min": [0.02, 0.02, 0.0], "max": [0.04, 0.04, 0.1] }]);
         });
         let sim = assert_runs_stably(&s, 30);
         assert_eq!(sim.particles().len(), 216 - 2 * 2 * 6);
@@ -206,7 +210,9 @@ fn a_block_through_an_obstacle_fills_around_it_and_runs_stably() {
 
 #[test]
 fn a_block_outside_the_walls_is_refused_naming_it() {
-    let s = cube("dfsph", |v| v["blocks"][0]["min"] = json!([-0.05, 0.0, 0.0]));
+    let s = cube("dfsph", |v| {
+        v["blocks"][0]["min"] = json!([-0.05, 0.0, 0.0])
+    });
     assert_refused(&s, "blocks[0]");
 }
 

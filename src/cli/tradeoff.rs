@@ -151,9 +151,15 @@ fn plot(rows: &[Row]) -> RgbImage {
     let err: Vec<f64> = rows.iter().map(|r| 100.0 * r.run.front_error).collect();
     let (x0, x1) = (
         cost.iter().cloned().fold(f64::INFINITY, f64::min).floor(),
-        cost.iter().cloned().fold(f64::NEG_INFINITY, f64::max).ceil(),
+        cost.iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max)
+            .ceil(),
     );
-    let y1 = (err.iter().cloned().fold(0.0, f64::max) / 5.0).ceil().max(1.0) * 5.0;
+    let y1 = (err.iter().cloned().fold(0.0, f64::max) / 5.0)
+        .ceil()
+        .max(1.0)
+        * 5.0;
     let px = |c: f64| m + ((c - x0) / (x1 - x0).max(1.0) * (w as i64 - 2 * m) as f64) as i64;
     let py = |e: f64| h as i64 - m - (e / y1 * (h as i64 - 2 * m) as f64) as i64;
     let put = |x: i64, y: i64, c: Rgb<u8>, img: &mut RgbImage| {
@@ -188,7 +194,10 @@ fn plot(rows: &[Row]) -> RgbImage {
         } else {
             Rgb([220, 50, 40])
         };
-        let radius = 3 + 2 * Quality::ALL.iter().position(|&q| q == r.quality).unwrap_or(0) as i64;
+        let radius = 3 + 2 * Quality::ALL
+            .iter()
+            .position(|&q| q == r.quality)
+            .unwrap_or(0) as i64;
         let (cx, cy) = (px(cost[k]), py(err[k]));
         for dy in -radius..=radius {
             for dx in -radius..=radius {

@@ -15,14 +15,14 @@ mod validate;
 
 pub use error::SceneError;
 pub use lattice::{fill, natural_emitter_rate};
-pub use quality::{QualitySettings, apply_quality};
 pub use presets::{PRESETS, Preset, preset, preset_names, scaled_dam_break};
+pub use quality::{QualitySettings, apply_quality};
 pub use schema::{
     Block, Domain, Emitter, Fluid, FluidSphere, Obstacle, Quality, Scene, Solver, SolverMethod,
 };
 pub use validate::{
-    FluidParams, Limits, MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_TOLERANCE, MIN_TOLERANCE, MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS,
-    NEIGHBOUR_RANGE, ValidScene, validate,
+    FluidParams, Limits, MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_OBSTACLES, MAX_SHAPES,
+    MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE, NEIGHBOUR_RANGE, ValidScene, validate,
 };
 
 impl Scene {

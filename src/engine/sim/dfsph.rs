@@ -2,20 +2,22 @@
 //! hydrodynamics", SCA 2015), the incompressible solver beside `muller2003`.
 //!
 //! One substep, on the neighbour lists of the shared density pass:
-//! 1. cubic-spline density ρ_i and the factor 1/D_i with
-//!    D_i = |Σ_j m ∇W_ij + Σ_b m ∇W_ib_i|² + Σ_j |m ∇W_ij|² (the paper's α_i = ρ_i / D_i);
+//! 1. cubic-spline density ρ_i (fluid neighbours j and boundary points b) and the factor
+//!    1/D_i with D_i = |Σ_j m ∇W_ij + Σ_b m ∇W_ib|² + Σ_j |m ∇W_ij|² (the paper's
+//!    α_i = ρ_i / D_i);
 //! 2. the divergence-free solve: κ_i/ρ_i = max(Dρ_i/Dt, 0) / (dt D_i) until the mean
 //!    dt Dρ/Dt / ρ0 is within `divergence_tolerance` (at least one iteration);
 //! 3. non-pressure accelerations (gravity, Müller's viscosity Laplacian) → v*;
 //! 4. the constant-density solve: κ_i/ρ_i = max(ρ_i + dt Dρ_i/Dt − ρ0, 0) / (dt² D_i) until
-//!    the mean predicted compression is within `tolerance` (at least two iterations);
-//! each iteration moves v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib_i).
+//!    the mean predicted compression is within `tolerance` (at least two iterations).
+//!
+//! Each iteration moves v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib).
 //! The caller then drifts x += v dt. Both solves are warm-started with half of the last
 //! substep's summed κ/ρ (carried through the cell sort): the pressure field changes slowly,
 //! and half keeps an overshoot from one step from being repeated in the next.
 //!
-//! Walls and obstacles enter as Σ_b m W_ib and Σ_b m ∇W_ib_i ([`WallDensity`]); only the compression
-//! is corrected (κ ≥ 0), so free surfaces feel no pull. Every pass is a gather over fixed
+//! Walls and obstacles enter as Σ_b m W_ib and Σ_b m ∇W_ib ([`WallDensity`]); only the
+//! compression is corrected (κ ≥ 0), so free surfaces feel no pull. Every pass is a gather over fixed
 //! chunks and every residual is summed chunk by chunk in order: the iteration counts, and
 //! so the state, are the same at any thread count.
 
@@ -81,7 +83,7 @@ pub struct Dfsph {
     walls: WallDensity,
     /// 1 / D_i, m⁸/kg² (0 for a particle with nothing around it).
     inv_d: Vec<f32>,
-    /// Σ_b m ∇W_ib_i, the solid's Σ_b m_b ∇W_ib, kg/m⁴.
+    /// Σ_b m ∇W_ib, the solid's Σ_b m_b ∇W_ib, kg/m⁴.
     wall_grad: Vec<Vec3>,
     /// κ_i / ρ_i of the current iteration, m²/s² / (kg/m³).
     kr: Vec<f32>,
@@ -296,7 +298,7 @@ impl Dfsph {
     }
 }
 
-/// Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·Σ_b m ∇W_ib_i (the solid is at rest), kg/(m³ s).
+/// Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·Σ_b m ∇W_ib (the solid is at rest), kg/(m³ s).
 #[inline(always)]
 fn density_rate(
     p: &DfsphParams,
@@ -366,7 +368,7 @@ fn residual(
     (sum / x.len().max(1) as f64 / rho0 as f64) as f32
 }
 
-/// v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib_i).
+/// v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib).
 #[allow(clippy::too_many_arguments)]
 fn apply(
     p: &DfsphParams,

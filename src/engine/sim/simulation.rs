@@ -199,10 +199,7 @@ impl Simulation {
             ("neighbour offsets", offsets),
             ("neighbour indices", self.lists.heap_bytes() - offsets),
             ("grid", self.grid.heap_bytes()),
-            (
-                "dfsph",
-                self.dfsph.as_ref().map_or(0, |d| d.heap_bytes()),
-            ),
+            ("dfsph", self.dfsph.as_ref().map_or(0, |d| d.heap_bytes())),
         ]
     }
 
@@ -357,7 +354,10 @@ impl Simulation {
         if let Some(i) = stats.non_finite {
             return Err(self.unstable(
                 t,
-                format!("particle {} got a non-finite velocity", self.particles.id[i]),
+                format!(
+                    "particle {} got a non-finite velocity",
+                    self.particles.id[i]
+                ),
             ));
         }
         let speed = stats.max_speed2.sqrt();

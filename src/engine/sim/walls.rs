@@ -48,11 +48,7 @@ impl WallDensity {
         let near_wall = (0..3).any(|a| {
             x[a] - self.min[a] < h || (self.max[a] - x[a] < h && !(a == 2 && self.open_top))
         });
-        let near: Vec<&Obstacle> = self
-            .obstacles
-            .iter()
-            .filter(|o| gap(o, x) < h)
-            .collect();
+        let near: Vec<&Obstacle> = self.obstacles.iter().filter(|o| gap(o, x) < h).collect();
         if !near_wall && near.is_empty() {
             return (0.0, Vec3::ZERO);
         }
@@ -160,7 +156,10 @@ mod tests {
         };
         let w = walls(vec![box_obstacle], false);
         let t = total(&w, Vec3::new(0.615, 0.455, 0.205));
-        assert!((t / bulk - 1.0).abs() < 1e-4, "beside the box: {t} vs {bulk}");
+        assert!(
+            (t / bulk - 1.0).abs() < 1e-4,
+            "beside the box: {t} vs {bulk}"
+        );
     }
 
     #[test]
