@@ -32,6 +32,11 @@ pub const PRESETS: &[Preset] = &[
         json: include_str!("presets/fountain.json"),
     },
     Preset {
+        name: "splishsplash_dam_break",
+        summary: "SPlisHSPlasH's DFSPH benchmark: a 0.5 x 0.5 x 1 m column, 31,250 particles of 2 cm, 0.05% tolerance",
+        json: include_str!("presets/splishsplash_dam_break.json"),
+    },
+    Preset {
         name: "paper",
         summary: "the paper's parameters (Kelager 2006 set, k = 3) with about 9,000 particles, 11 cm deep",
         json: include_str!("presets/paper.json"),
@@ -83,6 +88,17 @@ mod tests {
                 validate(&scene, &Limits::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name));
             assert!(valid.max_particles > 0, "{} has no fluid", p.name);
         }
+    }
+
+    #[test]
+    fn the_splishsplash_benchmark_has_its_31250_particles() {
+        let v = validate(
+            &preset("splishsplash_dam_break").unwrap(),
+            &Limits::default(),
+        )
+        .unwrap();
+        assert_eq!(v.initial_particles, 31_250);
+        assert!((v.fluid.kernel_radius - 0.04).abs() < 1e-6);
     }
 
     #[test]
