@@ -92,6 +92,10 @@ pub struct Dfsph {
     warm_divergence: Vec<f32>,
     v_tmp: Vec<Vec3>,
     gather: Vec<f32>,
+    /// m ∇W_ij for every neighbour pair, chunk by chunk in the order of the lists, kg/m⁴:
+    /// computed once per substep, read by every solver iteration (12 bytes per pair
+    /// instead of a square root and a kernel evaluation per pair and iteration).
+    grads: Vec<Vec<Vec3>>,
 }
 
 /// Which solve a residual pass serves.
@@ -114,6 +118,7 @@ impl Dfsph {
             warm_divergence: Vec::new(),
             v_tmp: Vec::new(),
             gather: Vec::new(),
+            grads: Vec::new(),
         }
     }
 
@@ -136,6 +141,7 @@ impl Dfsph {
             + self.warm_divergence.capacity()
             + self.gather.capacity())
             + 12 * (self.wall_grad.capacity() + self.v_tmp.capacity())
+            + 12 * self.grads.iter().map(Vec::capacity).sum::<usize>()
     }
 
     /// One substep's solves: rewrites `density` (kg/m³) and turns `v` (m/s) into the
@@ -171,15 +177,19 @@ impl Dfsph {
         let n = x.len();
         self.inv_d.resize(n, 0.0);
         self.wall_grad.resize(n, Vec3::ZERO);
+        self.grads.resize_with(lists.chunks.len(), Vec::new);
         let p = &self.params;
         let walls = &self.walls;
         density
             .par_chunks_mut(CHUNK)
             .zip(self.inv_d.par_chunks_mut(CHUNK))
             .zip(self.wall_grad.par_chunks_mut(CHUNK))
+            .zip(self.grads.par_iter_mut())
             .zip(lists.chunks.par_iter())
             .enumerate()
-            .for_each(|(c, (((rho, inv_d), wg), list))| {
+            .for_each(|(c, ((((rho, inv_d), wg), grads), list))| {
+                grads.clear();
+                grads.reserve_exact(list.indices.len());
                 for k in 0..rho.len() {
                     let i = c * CHUNK + k;
                     let xi = x[i];
@@ -189,6 +199,7 @@ impl Dfsph {
                         let r = d.length();
                         w_sum += p.kernel.w(r);
                         let g = p.kernel.grad(d, r) * p.mass;
+                        grads.push(g);
                         g_sum += g;
                         g2 += g.length_squared();
                     }
@@ -222,13 +233,13 @@ impl Dfsph {
         };
         warm.resize(n, 0.0);
         warm.iter_mut().for_each(|k| *k *= 0.5);
-        apply(&self.params, x, v, lists, warm, &self.wall_grad, dt);
+        apply(&self.grads, v, lists, warm, &self.wall_grad, dt);
         let mut iterations = 0;
         loop {
             let err = residual(
                 &self.params,
                 which,
-                x,
+                &self.grads,
                 v,
                 density,
                 lists,
@@ -243,7 +254,7 @@ impl Dfsph {
             {
                 return (iterations, err);
             }
-            apply(&self.params, x, v, lists, &self.kr, &self.wall_grad, dt);
+            apply(&self.grads, v, lists, &self.kr, &self.wall_grad, dt);
             let warm = match which {
                 Solve::Density => &mut self.warm_density,
                 Solve::Divergence => &mut self.warm_divergence,
@@ -298,27 +309,16 @@ impl Dfsph {
     }
 }
 
-/// Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·Σ_b m ∇W_ib (the solid is at rest), kg/(m³ s).
+/// Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·Σ_b m ∇W_ib (the solid is at rest), kg/(m³ s),
+/// with `grads` the stored m ∇W_ij of i's neighbours.
 #[inline(always)]
-fn density_rate(
-    p: &DfsphParams,
-    i: usize,
-    neighbours: &[u32],
-    x: &[Vec3],
-    v: &[Vec3],
-    wall_grad: Vec3,
-) -> f32 {
-    let (xi, vi) = (x[i], v[i]);
-    let mut sum = vi.dot(wall_grad);
-    let mut acc = 0.0f32;
-    for &j in neighbours {
-        let j = j as usize;
-        let d = xi - x[j];
-        let r = d.length();
-        acc += (vi - v[j]).dot(p.kernel.grad(d, r));
+fn density_rate(i: usize, neighbours: &[u32], grads: &[Vec3], v: &[Vec3], wall_grad: Vec3) -> f32 {
+    let vi = v[i];
+    let mut acc = vi.dot(wall_grad);
+    for (&j, g) in neighbours.iter().zip(grads) {
+        acc += (vi - v[j as usize]).dot(*g);
     }
-    sum += acc * p.mass;
-    sum
+    acc
 }
 
 /// Writes κ_i/ρ_i for the next velocity update into `kr` and returns the mean error the
@@ -327,7 +327,7 @@ fn density_rate(
 fn residual(
     p: &DfsphParams,
     which: Solve,
-    x: &[Vec3],
+    grads: &[Vec<Vec3>],
     v: &[Vec3],
     density: &[f32],
     lists: &NeighbourLists,
@@ -336,17 +336,19 @@ fn residual(
     dt: f32,
     kr: &mut Vec<f32>,
 ) -> f32 {
-    kr.resize(x.len(), 0.0);
+    kr.resize(v.len(), 0.0);
     let rho0 = p.rest_density;
     let sum: f64 = kr
         .par_chunks_mut(CHUNK)
         .zip(lists.chunks.par_iter())
+        .zip(grads.par_iter())
         .enumerate()
-        .map(|(c, (out, list))| {
+        .map(|(c, ((out, list), g))| {
             let mut s = 0.0f64;
             for (k, o) in out.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
-                let rate = density_rate(p, i, list.of(k), x, v, wall_grad[i]);
+                let range = list.offsets[k] as usize..list.offsets[k + 1] as usize;
+                let rate = density_rate(i, list.of(k), &g[range], v, wall_grad[i]);
                 let (err, kappa) = match which {
                     Solve::Divergence => {
                         let e = rate.max(0.0);
@@ -365,14 +367,13 @@ fn residual(
         .collect::<Vec<_>>()
         .into_iter()
         .sum();
-    (sum / x.len().max(1) as f64 / rho0 as f64) as f32
+    (sum / v.len().max(1) as f64 / rho0 as f64) as f32
 }
 
 /// v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib).
 #[allow(clippy::too_many_arguments)]
 fn apply(
-    p: &DfsphParams,
-    x: &[Vec3],
+    grads: &[Vec<Vec3>],
     v: &mut [Vec3],
     lists: &NeighbourLists,
     kr: &[f32],
@@ -381,21 +382,18 @@ fn apply(
 ) {
     v.par_chunks_mut(CHUNK)
         .zip(lists.chunks.par_iter())
+        .zip(grads.par_iter())
         .enumerate()
-        .for_each(|(c, (vs, list))| {
+        .for_each(|(c, ((vs, list), g))| {
             for (k, vi) in vs.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
-                let (xi, ki) = (x[i], kr[i]);
+                let ki = kr[i];
+                let range = list.offsets[k] as usize..list.offsets[k + 1] as usize;
                 let mut acc = Vec3::ZERO;
-                for &j in list.of(k) {
-                    let j = j as usize;
-                    let kj = kr[j];
-                    if ki + kj != 0.0 {
-                        let d = xi - x[j];
-                        acc += p.kernel.grad(d, d.length()) * (ki + kj);
-                    }
+                for (&j, gij) in list.of(k).iter().zip(&g[range]) {
+                    acc += *gij * (ki + kr[j as usize]);
                 }
-                *vi -= (acc * p.mass + wall_grad[i] * ki) * dt;
+                *vi -= (acc + wall_grad[i] * ki) * dt;
             }
         });
 }
