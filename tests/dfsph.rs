@@ -160,15 +160,15 @@ fn dfsph_at_draft_compresses_less_than_muller2003_in_the_dam_break() {
 }
 
 /// The validation the issue asks for: `dfsph` at `final` (24k particles) against Martin &
-/// Moyce. Achieved on this machine: front error 15.4% (the simulated front runs ahead of
-/// the experiment; see the README's "Speed vs accuracy"), mean density error 0.06%. The
-/// target is 3%; this asserts what is achieved so a regression shows.
+/// Moyce. Achieved on this machine: front error 13.95% (the simulated front runs ahead of
+/// the experiment; see the README's "Speed vs accuracy"), mean density error 0.058%. The
+/// target is 3% and is not met; this asserts what is achieved so a regression shows.
 #[test]
-#[ignore = "20 s of release-mode simulation; run by .ci/run with --ignored"]
-fn dam_break_front_at_final_is_within_16_percent_of_martin_moyce() {
+#[ignore = "5-10 s of release-mode simulation (24k particles); run by .ci/run with --ignored"]
+fn dam_break_front_at_final_is_within_14_5_percent_of_martin_moyce() {
     let r = run_dam_break(&dam_break_scene(SolverMethod::Dfsph, Quality::Final)).unwrap();
     assert!(r.particles >= 10_000);
-    assert!(r.front_error <= 0.16, "front error {:.4}", r.front_error);
+    assert!(r.front_error <= 0.145, "front error {:.4}", r.front_error);
     assert!(
         r.mean_density_error <= 0.001,
         "mean density {}",
