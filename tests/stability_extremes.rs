@@ -90,7 +90,7 @@ fn frame_dt_0_1_with_muller2003_is_refused_naming_max_substeps() {
 }
 
 #[test]
-fn frame_dt_0_1_with_dfsph_runs_stably_in_25_substeps() {
+fn frame_dt_0_1_with_dfsph_runs_stably() {
     let s = cube("dfsph", |v| v["solver"]["frame_dt"] = json!(0.1));
     assert_runs_stably(&s, 5);
 }
