@@ -4,6 +4,7 @@ mod mesh;
 mod presets;
 mod render;
 mod simulate;
+mod tradeoff;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +28,8 @@ enum Command {
     Render(render::Args),
     /// List the built-in scenes, or print one as JSON to copy and edit.
     Presets(presets::Args),
+    /// Measure the speed/accuracy trade: dam break × solvers × quality presets.
+    Tradeoff(tradeoff::Args),
 }
 
 /// Runs the CLI; returns the process exit code.
@@ -42,6 +45,7 @@ pub fn run() -> std::process::ExitCode {
         Command::Mesh(args) => mesh::run(args),
         Command::Render(args) => render::run(args),
         Command::Presets(args) => presets::run(args),
+        Command::Tradeoff(args) => tradeoff::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
