@@ -1,4 +1,4 @@
-//! The dam-break validation against Martin & Moyce 1952 (`data/martin_moyce_1952.csv`):
+//! The dam-break validation against Martin & Moyce 1952 (`src/engine/data/martin_moyce_1952.csv`, a copy of the shared data file):
 //! a column of width a and height 2a (n² = 2) collapses along a dry floor; the surge front
 //! Z = x/a is compared with the experiment at T = t √(2g/a).
 //!
@@ -13,7 +13,7 @@ use std::time::Instant;
 
 /// The experiment's (T, Z) points, from the CSV in `data/`.
 pub fn martin_moyce() -> Vec<(f64, f64)> {
-    include_str!("../../data/martin_moyce_1952.csv")
+    include_str!("data/martin_moyce_1952.csv")
         .lines()
         .filter(|l| !l.starts_with('#') && !l.starts_with('T'))
         .filter_map(|l| {
