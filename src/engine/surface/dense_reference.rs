@@ -17,7 +17,7 @@ pub fn dense_triangles(positions: &[Vec3], params: &SurfaceParams) -> Vec<[Vec3;
     let lat = Lattice::new(
         params.cell_size,
         params.kernel_radius,
-        params.particle_spacing.powi(3),
+        params.particle_volume(),
     );
     if positions.is_empty() {
         return Vec::new();

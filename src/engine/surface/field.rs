@@ -287,7 +287,7 @@ mod tests {
     #[test]
     fn field_is_one_inside_a_lattice() {
         let spacing = 0.02;
-        let lattice = Lattice::new(spacing / 2.0, 2.0 * spacing, spacing.powi(3));
+        let lattice = Lattice::new(spacing / 2.0, 2.0 * spacing, spacing * spacing * spacing);
         let mut positions = Vec::new();
         for z in -6..=6 {
             for y in -6..=6 {

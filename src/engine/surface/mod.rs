@@ -70,6 +70,15 @@ pub struct SurfaceParams {
 }
 
 impl SurfaceParams {
+    /// Volume each particle carries, spacing³, m³. Written as two multiplications, not
+    /// `powi(3)`: `powi`'s precision is unspecified, and LLVM may constant-fold it in one
+    /// caller and call the runtime in another, which made the sparse path and the dense
+    /// reference disagree by one ulp in some builds.
+    pub fn particle_volume(&self) -> f32 {
+        let s = self.particle_spacing;
+        s * s * s
+    }
+
     /// The documented defaults for particles `spacing` metres apart.
     pub fn for_spacing(spacing: f32) -> Self {
         Self {
@@ -198,7 +207,7 @@ pub fn extract(
     let lattice = Lattice::new(
         params.cell_size,
         params.kernel_radius,
-        params.particle_spacing.powi(3),
+        params.particle_volume(),
     );
     let lists = field::bin_particles(positions, &lattice)?;
     let cells = lists.keys.len() as u64 * (field::BLOCK as u64).pow(3);

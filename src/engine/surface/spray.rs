@@ -98,7 +98,7 @@ mod tests {
     #[test]
     fn factors_match_the_all_pairs_sum() {
         let spacing = 0.02;
-        let lattice = Lattice::new(spacing / 2.0, 2.0 * spacing, spacing.powi(3));
+        let lattice = Lattice::new(spacing / 2.0, 2.0 * spacing, spacing * spacing * spacing);
         let mut positions = Vec::new();
         for i in 0..200u32 {
             let t = i as f32;
@@ -127,7 +127,7 @@ mod tests {
     #[test]
     fn bulk_particles_and_a_zero_threshold_get_no_boost() {
         let spacing = 0.02;
-        let lattice = Lattice::new(spacing / 2.0, 2.0 * spacing, spacing.powi(3));
+        let lattice = Lattice::new(spacing / 2.0, 2.0 * spacing, spacing * spacing * spacing);
         let positions = [Vec3::ZERO];
         assert!(volume_factors(&positions, &lattice, 0.0).is_none());
         let lone = volume_factors(&positions, &lattice, 0.6).expect("a lone particle");
