@@ -9,8 +9,10 @@
 //!     exporter and renderer consume.
 //!   - [`engine::surface`]: particles → sparse colour field → marching cubes → closed mesh.
 //!   - [`engine::export`]: meshes as binary glTF (`.glb`), y-up.
-//! - `server` (arrives with the service issue): sessions, REST and WebSocket over axum.
+//! - [`server`]: the service. Sessions over HTTP and WebSocket, render jobs in a data
+//!   directory, limits and one JSON error shape, on axum; CPU work on a bounded pool.
 //!
 //! The binary (`src/main.rs`) is the CLI: `serve` (the default) plus offline subcommands.
 
 pub mod engine;
+pub mod server;

@@ -2,14 +2,18 @@
 
 mod mesh;
 mod presets;
+mod serve;
 mod simulate;
 
 use clap::{Parser, Subcommand};
 
 /// toonwater: SPH water, marching-cubes surfaces and cartoon frames.
 #[derive(Debug, Parser)]
-#[command(version, about, long_about = None)]
+#[command(version, about, long_about = None, args_conflicts_with_subcommands = true)]
 pub struct Cli {
+    /// With no subcommand: `serve` with these flags.
+    #[command(flatten)]
+    serve: serve::Args,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -17,7 +21,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the HTTP/WebSocket service (the default when no subcommand is given).
-    Serve,
+    Serve(serve::Args),
     /// Simulate a scene offline and print per-frame health and a timing table.
     Simulate(simulate::Args),
     /// Simulate to a frame and write its marching-cubes surface as binary glTF (.glb).
@@ -29,12 +33,8 @@ enum Command {
 /// Runs the CLI; returns the process exit code.
 pub fn run() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command.unwrap_or(Command::Serve) {
-        Command::Serve => Err(
-            "the service is not built yet (it arrives with the service issue); \
-             use `toonwater simulate` for offline work"
-                .to_string(),
-        ),
+    let result = match cli.command.unwrap_or(Command::Serve(cli.serve)) {
+        Command::Serve(args) => serve::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Mesh(args) => mesh::run(args),
         Command::Presets(args) => presets::run(args),

@@ -1,0 +1,503 @@
+//! Render jobs: simulate a scene for N frames and write its meshes (and frames) into the
+//! data directory, one file per output frame, each written to a temporary name and then
+//! renamed, so a file that exists is complete.
+//!
+//! Each job lives in `DATA/jobs/{id}/`: `job.json` (its record, rewritten the same way after
+//! every frame), the frame files, and `archive.tar` once it is done. On start the server
+//! reads every record back: finished jobs stay listed and downloadable, and a job that was
+//! queued or running when the server stopped is marked `interrupted`.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Instant, SystemTime};
+
+use axum::http::StatusCode;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::AppState;
+use super::config::ServerLimits;
+use super::error::ApiError;
+use super::outputs::MeshQuery;
+use super::scene_input::resolve_scene;
+use super::sessions::lock;
+use crate::engine::export::encode_glb;
+use crate::engine::scene::{Limits, validate};
+use crate::engine::sim::Simulation;
+use crate::engine::surface::extract;
+
+/// What a job writes per output frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobOutput {
+    /// The surface mesh, `frame_NNNNNN.glb`.
+    Glb,
+    /// The cartoon frame, `frame_NNNNNN.png` (not in this build yet).
+    Png,
+}
+
+/// Body of `POST /v1/jobs`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobSpec {
+    /// A preset name (as for sessions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// A full scene.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene: Option<Value>,
+    /// Merged into the preset or scene.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub overrides: Option<Value>,
+    /// Frames to simulate, 1..=max_frames_per_job.
+    pub frames: u64,
+    /// Write outputs every this many frames (default 1).
+    #[serde(default = "one")]
+    pub every: u64,
+    /// Outputs per written frame (default `["glb"]`).
+    #[serde(default = "glb_only")]
+    pub outputs: Vec<JobOutput>,
+    /// Surface parameters, as the `mesh.glb` query.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface: Option<SurfaceSpec>,
+    /// Named camera for png outputs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<String>,
+    /// Style name for png outputs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub style: Option<String>,
+    /// Image width for png outputs, pixels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width: Option<u32>,
+    /// Image height for png outputs, pixels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<u32>,
+}
+
+/// Surface parameters of a job (the `mesh.glb` query as JSON).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceSpec {
+    /// Marching-cubes cell size, metres.
+    pub cell_size: Option<f32>,
+    /// Colour-field kernel radius, metres.
+    pub kernel_radius: Option<f32>,
+    /// Iso-level.
+    pub iso_level: Option<f32>,
+    /// Taubin smoothing iterations.
+    pub smoothing_iterations: Option<u32>,
+    /// Spray floor.
+    pub min_particle_field: Option<f32>,
+    /// Include `_SPEED`.
+    pub speed: Option<bool>,
+}
+
+impl SurfaceSpec {
+    fn query(&self) -> MeshQuery {
+        MeshQuery {
+            cell_size: self.cell_size,
+            kernel_radius: self.kernel_radius,
+            iso_level: self.iso_level,
+            smoothing_iterations: self.smoothing_iterations,
+            min_particle_field: self.min_particle_field,
+            speed: self.speed,
+        }
+    }
+}
+
+fn one() -> u64 {
+    1
+}
+
+fn glb_only() -> Vec<JobOutput> {
+    vec![JobOutput::Glb]
+}
+
+/// Where a job is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobState {
+    /// Accepted, not started.
+    Queued,
+    /// Simulating and writing.
+    Running,
+    /// Every frame written and the archive built.
+    Done,
+    /// Stopped by an error (see `error`).
+    Failed,
+    /// Cancelled by `DELETE`.
+    Cancelled,
+    /// The server stopped while the job was queued or running; its finished frames remain.
+    Interrupted,
+}
+
+impl JobState {
+    fn active(self) -> bool {
+        matches!(self, JobState::Queued | JobState::Running)
+    }
+}
+
+/// A job's record: what `GET /v1/jobs/{id}` answers and `job.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct JobRecord {
+    /// Job id.
+    pub id: String,
+    /// Where it is.
+    pub state: JobState,
+    /// Frames simulated so far.
+    pub frames_done: u64,
+    /// Frames to simulate.
+    pub frames_total: u64,
+    /// Estimated seconds to completion while running.
+    pub eta_s: Option<f64>,
+    /// Output files written so far, in frame order (download from `files/{name}`).
+    pub files: Vec<String>,
+    /// Whether `archive.tar` can be downloaded.
+    pub archive: bool,
+    /// Why it failed.
+    pub error: Option<String>,
+    /// Creation time, seconds since the Unix epoch.
+    pub created_unix_s: u64,
+    /// The request that made it.
+    pub spec: JobSpec,
+}
+
+/// One job: its record and its cancel flag.
+pub struct Job {
+    record: Mutex<JobRecord>,
+    cancel: AtomicBool,
+    dir: PathBuf,
+}
+
+impl Job {
+    /// The record now.
+    pub fn record(&self) -> JobRecord {
+        lock(&self.record).clone()
+    }
+
+    /// Path of a listed file, or 404.
+    pub fn file(&self, name: &str) -> Result<PathBuf, ApiError> {
+        let r = lock(&self.record);
+        let listed = r.files.iter().any(|f| f == name) || (name == "archive.tar" && r.archive);
+        if listed {
+            Ok(self.dir.join(name))
+        } else {
+            Err(ApiError::NotFound(format!(
+                "job `{}` has no file `{name}`",
+                r.id
+            )))
+        }
+    }
+
+    fn update(&self, f: impl FnOnce(&mut JobRecord)) -> Result<(), ApiError> {
+        let record = {
+            let mut r = lock(&self.record);
+            f(&mut r);
+            r.clone()
+        };
+        let bytes =
+            serde_json::to_vec_pretty(&record).map_err(|e| ApiError::Internal(e.to_string()))?;
+        write_atomic(&self.dir.join("job.json"), &bytes)
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so readers (and a
+/// restarted server) see either the old file or the whole new one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ApiError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| ApiError::Internal(format!("cannot write {}: {e}", path.display())))
+}
+
+/// All jobs, live and reloaded.
+pub struct Jobs {
+    map: Mutex<HashMap<String, Arc<Job>>>,
+    root: PathBuf,
+    next: AtomicU64,
+}
+
+impl Jobs {
+    /// Reads every job record under `data_dir/jobs`, marking unfinished ones interrupted.
+    pub fn load(data_dir: &Path) -> std::io::Result<Self> {
+        let root = data_dir.join("jobs");
+        std::fs::create_dir_all(&root)?;
+        let mut map = HashMap::new();
+        for entry in std::fs::read_dir(&root)? {
+            let dir = entry?.path();
+            let Ok(text) = std::fs::read(dir.join("job.json")) else {
+                continue;
+            };
+            let Ok(mut record) = serde_json::from_slice::<JobRecord>(&text) else {
+                tracing::warn!(dir = %dir.display(), "unreadable job record, skipped");
+                continue;
+            };
+            let job_dir = root.join(&record.id);
+            if job_dir != dir {
+                continue;
+            }
+            let interrupted = record.state.active();
+            if interrupted {
+                record.state = JobState::Interrupted;
+                record.eta_s = None;
+            }
+            let job = Arc::new(Job {
+                record: Mutex::new(record.clone()),
+                cancel: AtomicBool::new(false),
+                dir: job_dir,
+            });
+            if interrupted {
+                job.update(|_| {})
+                    .map_err(|e| std::io::Error::other(e.to_string()))?;
+            }
+            map.insert(record.id.clone(), job);
+        }
+        Ok(Self {
+            map: Mutex::new(map),
+            root,
+            next: AtomicU64::new(0),
+        })
+    }
+
+    /// Every job, oldest first.
+    pub fn list(&self) -> Vec<JobRecord> {
+        let mut all: Vec<_> = lock(&self.map).values().map(|j| j.record()).collect();
+        all.sort_by(|a, b| (a.created_unix_s, &a.id).cmp(&(b.created_unix_s, &b.id)));
+        all
+    }
+
+    /// The job with that id.
+    pub fn get(&self, id: &str) -> Result<Arc<Job>, ApiError> {
+        lock(&self.map)
+            .get(id)
+            .cloned()
+            .ok_or_else(|| ApiError::NotFound(format!("no job `{id}`")))
+    }
+
+    /// Checks a spec against the limits and the scene validator, and queues it.
+    pub fn create(&self, spec: JobSpec, limits: &ServerLimits) -> Result<Arc<Job>, ApiError> {
+        if spec.frames == 0 {
+            return Err(ApiError::field("frames", "must be at least 1"));
+        }
+        if spec.frames > limits.max_frames_per_job {
+            return Err(ApiError::limit(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "max_frames_per_job",
+                format!(
+                    "frames: {} is more than the limit of {} per job",
+                    spec.frames, limits.max_frames_per_job
+                ),
+            ));
+        }
+        if spec.every == 0 || spec.every > spec.frames {
+            return Err(ApiError::field("every", "must be between 1 and `frames`"));
+        }
+        if spec.outputs.is_empty() {
+            return Err(ApiError::field("outputs", "must name at least one output"));
+        }
+        if spec.outputs.contains(&JobOutput::Png) {
+            super::render::FrameQuery {
+                width: spec.width,
+                height: spec.height,
+                camera: spec.camera.clone(),
+                style: spec.style.clone(),
+            }
+            .check(limits.max_image_pixels)?;
+            return Err(super::render::not_implemented());
+        }
+        let (scene, prefix) = resolve_scene(
+            spec.preset.as_deref(),
+            spec.scene.as_ref(),
+            spec.overrides.as_ref(),
+        )?;
+        let engine_limits = Limits {
+            max_particles: limits.max_particles,
+            max_grid_cells: limits.max_grid_cells,
+        };
+        let valid =
+            validate(&scene, &engine_limits).map_err(|e| ApiError::from_scene(prefix, e))?;
+        spec.surface
+            .clone()
+            .unwrap_or_default()
+            .query()
+            .params(valid.fluid.spacing)
+            .map_err(|e| match e {
+                ApiError::InvalidField { field, message } => {
+                    ApiError::field(format!("surface.{field}"), message)
+                }
+                other => other,
+            })?;
+        let mut map = lock(&self.map);
+        let active = map.values().filter(|j| j.record().state.active()).count();
+        if active >= limits.max_active_jobs {
+            return Err(ApiError::limit(
+                StatusCode::TOO_MANY_REQUESTS,
+                "max_active_jobs",
+                format!("{active} jobs are queued or running, the limit"),
+            ));
+        }
+        let now = SystemTime::now()
+            .duration_since(SystemTime::UNIX_EPOCH)
+            .unwrap_or_default();
+        let id = format!(
+            "j{:x}{:02x}",
+            now.as_millis(),
+            self.next.fetch_add(1, Ordering::Relaxed) % 256
+        );
+        let dir = self.root.join(&id);
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| ApiError::Internal(format!("cannot create {}: {e}", dir.display())))?;
+        let job = Arc::new(Job {
+            record: Mutex::new(JobRecord {
+                id: id.clone(),
+                state: JobState::Queued,
+                frames_done: 0,
+                frames_total: spec.frames,
+                eta_s: None,
+                files: vec![],
+                archive: false,
+                error: None,
+                created_unix_s: now.as_secs(),
+                spec,
+            }),
+            cancel: AtomicBool::new(false),
+            dir,
+        });
+        job.update(|_| {})?;
+        map.insert(id, job.clone());
+        Ok(job)
+    }
+
+    /// Cancels an active job (it stops after its current frame) or removes a finished one
+    /// with its files. Returns whether it was cancelled (true) or removed (false).
+    pub fn remove(&self, id: &str) -> Result<bool, ApiError> {
+        let job = self.get(id)?;
+        if job.record().state.active() {
+            job.cancel.store(true, Ordering::Relaxed);
+            job.update(|r| {
+                r.state = JobState::Cancelled;
+                r.eta_s = None;
+            })?;
+            return Ok(true);
+        }
+        lock(&self.map).remove(id);
+        let _ = std::fs::remove_dir_all(&job.dir);
+        Ok(false)
+    }
+}
+
+/// Runs a queued job to its end. Each frame is one task on the compute pool, so jobs share
+/// the CPU with sessions frame by frame.
+pub async fn run(state: AppState, job: Arc<Job>) {
+    let outcome = run_frames(&state, &job).await;
+    let stopped = job.cancel.load(Ordering::Relaxed) || *state.shutdown.borrow();
+    let result = job.update(|r| {
+        r.eta_s = None;
+        match &outcome {
+            Ok(true) => r.state = JobState::Done,
+            Ok(false) if *state.shutdown.borrow() && r.state.active() => {
+                r.state = JobState::Interrupted
+            }
+            Ok(false) => {}
+            Err(e) => {
+                r.state = if stopped {
+                    JobState::Interrupted
+                } else {
+                    JobState::Failed
+                };
+                r.error = Some(e.to_string());
+            }
+        }
+    });
+    if let Err(e) = result {
+        tracing::error!(job = %job.record().id, error = %e, "cannot save job record");
+    }
+}
+
+/// Simulates and writes every frame; Ok(true) when all are done and archived, Ok(false)
+/// when cancelled or shut down first.
+async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> {
+    let spec = job.record().spec;
+    let (scene, _) = resolve_scene(
+        spec.preset.as_deref(),
+        spec.scene.as_ref(),
+        spec.overrides.as_ref(),
+    )?;
+    let limits = Limits {
+        max_particles: state.config.limits.max_particles,
+        max_grid_cells: state.config.limits.max_grid_cells,
+    };
+    let mut sim = state
+        .compute
+        .run(move || {
+            Simulation::from_scene(&scene, &limits).map_err(|e| ApiError::from_scene("scene", e))
+        })
+        .await?;
+    let params = spec
+        .surface
+        .clone()
+        .unwrap_or_default()
+        .query()
+        .params(sim.fluid().spacing)?;
+    let speed = spec.surface.as_ref().and_then(|s| s.speed).unwrap_or(true);
+    job.update(|r| r.state = JobState::Running)?;
+    let started = Instant::now();
+    for frame in 1..=spec.frames {
+        if job.cancel.load(Ordering::Relaxed) || *state.shutdown.borrow() {
+            return Ok(false);
+        }
+        let write = frame % spec.every == 0;
+        let (dir, params) = (job.dir.clone(), params.clone());
+        let (next, file) = state
+            .compute
+            .run(move || {
+                sim.step_frame()?;
+                if !write {
+                    return Ok((sim, None));
+                }
+                let p = sim.particles();
+                let velocities = speed.then_some(p.velocity.as_slice());
+                let mesh =
+                    extract(&p.position, velocities, &params).map_err(ApiError::from_surface)?;
+                let glb = encode_glb(&mesh).map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+                let name = format!("frame_{frame:06}.glb");
+                write_atomic(&dir.join(&name), &glb)?;
+                Ok((sim, Some(name)))
+            })
+            .await?;
+        sim = next;
+        if file.is_some() {
+            state.metrics.job_frames.inc();
+        }
+        let elapsed = started.elapsed().as_secs_f64();
+        job.update(|r| {
+            if r.state == JobState::Running {
+                r.frames_done = frame;
+                r.files.extend(file);
+                r.eta_s = Some(elapsed / frame as f64 * (spec.frames - frame) as f64);
+            }
+        })?;
+    }
+    let (dir, files) = (job.dir.clone(), job.record().files);
+    state
+        .compute
+        .run(move || write_archive(&dir, &files))
+        .await?;
+    job.update(|r| r.archive = true)?;
+    Ok(true)
+}
+
+/// Packs the frame files and `job.json` into `archive.tar` (write, then rename).
+fn write_archive(dir: &Path, files: &[String]) -> Result<(), ApiError> {
+    let io = |e: std::io::Error| ApiError::Internal(format!("cannot write the archive: {e}"));
+    let tmp = dir.join("archive.tar.tmp");
+    let mut tar = tar::Builder::new(std::fs::File::create(&tmp).map_err(io)?);
+    for name in files.iter().map(String::as_str).chain(["job.json"]) {
+        tar.append_path_with_name(dir.join(name), name)
+            .map_err(io)?;
+    }
+    tar.into_inner().and_then(|f| f.sync_all()).map_err(io)?;
+    std::fs::rename(&tmp, dir.join("archive.tar")).map_err(io)
+}

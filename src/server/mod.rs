@@ -1,0 +1,172 @@
+//! The service: sessions over HTTP and WebSocket, render jobs, limits and errors.
+//!
+//! # Layout
+//! - [`run`] serves an [`app`] on a listener until a shutdown future resolves, so tests
+//!   start and stop real servers on port 0.
+//! - `config`: flags and environment variables (address, data directory, limits).
+//! - `error`: [`ApiError`], the one error type, and its JSON shape.
+//! - `extract`: JSON and query extractors whose rejections use that shape.
+//! - `sessions`: the session store; `cache`: per-frame derived outputs;
+//!   `outputs`: particles and meshes; `render`: frames.
+//! - `compute`: the bounded pool all CPU work runs on.
+//! - `routes`: the route table and the handlers; `stream`: the WebSocket stream.
+//! - `jobs`: render jobs in the data directory; `metrics`: `/metrics`;
+//!   `shutdown`: SIGINT/SIGTERM.
+
+mod cache;
+pub mod compute;
+pub mod config;
+pub mod error;
+pub mod extract;
+pub mod jobs;
+pub mod metrics;
+pub mod outputs;
+pub mod render;
+pub mod routes;
+mod scene_input;
+pub mod sessions;
+pub mod shutdown;
+pub mod stream;
+
+use std::future::Future;
+use std::sync::Arc;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::http::StatusCode;
+use tokio::net::TcpListener;
+use tokio::sync::{Semaphore, watch};
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::CorsLayer;
+use tower_http::limit::RequestBodyLimitLayer;
+use tower_http::timeout::TimeoutLayer;
+use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
+use tracing::Level;
+
+pub use config::{Config, ServerLimits};
+pub use error::ApiError;
+
+use compute::Compute;
+use jobs::Jobs;
+use metrics::Metrics;
+use sessions::Sessions;
+
+/// Everything handlers share.
+pub struct Inner {
+    /// The configuration the server runs with.
+    pub config: Config,
+    /// Live sessions.
+    pub sessions: Sessions,
+    /// Jobs, live and reloaded from the data directory.
+    pub jobs: Arc<Jobs>,
+    /// The CPU pool.
+    pub compute: Compute,
+    /// Counters for `/metrics`.
+    pub metrics: Metrics,
+    /// One permit per open stream.
+    pub streams: Arc<Semaphore>,
+    /// Becomes true when the server shuts down.
+    pub shutdown: watch::Receiver<bool>,
+}
+
+/// Shared state handed to every handler.
+pub type AppState = Arc<Inner>;
+
+/// Builds the state: reads the data directory's jobs back (marking unfinished ones
+/// interrupted). `shutdown` becomes true when the server stops.
+pub fn state(config: Config, shutdown: watch::Receiver<bool>) -> std::io::Result<AppState> {
+    let jobs = Arc::new(Jobs::load(&config.data_dir)?);
+    Ok(Arc::new(Inner {
+        sessions: Sessions::new(config.limits.clone()),
+        compute: Compute::new(config.limits.compute_slots()),
+        streams: Arc::new(Semaphore::new(config.limits.max_streams)),
+        metrics: Metrics::default(),
+        jobs,
+        shutdown,
+        config,
+    }))
+}
+
+/// The router with every route and layer.
+pub fn app(state: AppState) -> Router {
+    let limits = &state.config.limits;
+    let mut router = Router::new();
+    for (path, methods) in routes::routes() {
+        router = router.route(path, methods);
+    }
+    router
+        .fallback(|| async { ApiError::NotFound("no such route".into()) })
+        .layer(axum::middleware::map_response(extract::json_errors))
+        .layer(axum::middleware::from_fn_with_state(state.clone(), count))
+        .layer(CompressionLayer::new())
+        .layer(DefaultBodyLimit::max(limits.max_body_bytes))
+        .layer(RequestBodyLimitLayer::new(limits.max_body_bytes))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            limits.request_timeout(),
+        ))
+        .layer(CorsLayer::permissive())
+        // One INFO line per request: its method, path, status and latency.
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(DefaultMakeSpan::new().level(Level::INFO))
+                .on_response(DefaultOnResponse::new().level(Level::INFO)),
+        )
+        .with_state(state)
+}
+
+/// Counts requests and error responses for `/metrics`.
+async fn count(
+    axum::extract::State(state): axum::extract::State<AppState>,
+    req: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    let res = next.run(req).await;
+    state.metrics.requests.inc();
+    if res.status().is_client_error() {
+        state.metrics.client_errors.inc();
+    } else if res.status().is_server_error() {
+        state.metrics.server_errors.inc();
+    }
+    res
+}
+
+/// Serves on `listener` until `shutdown` resolves, then stops every session loop, closes
+/// every stream with a close frame, lets requests in flight finish and marks running jobs
+/// interrupted. `config.addr` is ignored: the listener decides.
+pub async fn run(
+    listener: TcpListener,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+    config: Config,
+) -> std::io::Result<()> {
+    let (tx, rx) = watch::channel(false);
+    let state = state(config, rx)?;
+    let app = app(state.clone());
+    let addr = listener.local_addr()?;
+    tracing::info!(%addr, "serving");
+    let on_shutdown = {
+        let state = state.clone();
+        async move {
+            shutdown.await;
+            tx.send_replace(true);
+            state.sessions.close_all();
+        }
+    };
+    axum::serve(listener, app)
+        .with_graceful_shutdown(on_shutdown)
+        .await?;
+    // Jobs see the flag before their next frame; give the one in flight time to land.
+    for _ in 0..100 {
+        if !state
+            .jobs
+            .list()
+            .iter()
+            .any(|j| j.state == jobs::JobState::Running)
+        {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    tracing::info!("stopped");
+    Ok(())
+}

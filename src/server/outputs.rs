@@ -1,0 +1,175 @@
+//! What a session's frame is turned into: particle records (JSON or little-endian binary)
+//! and `.glb` meshes, each computed on the compute pool and cached per frame.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::compute::Compute;
+use super::error::ApiError;
+use super::sessions::{Session, Snapshot, lock};
+use crate::engine::export::encode_glb;
+use crate::engine::surface::{SurfaceParams, extract};
+
+/// Magic of the binary particle layout.
+pub const PARTICLES_MAGIC: &[u8; 4] = b"TWP1";
+/// Bytes of the binary particle header: magic, count u32, frame u64.
+pub const PARTICLES_HEADER_BYTES: usize = 16;
+/// Bytes per particle record: position xyz, velocity xyz, density (f32 each) and id (u32).
+pub const PARTICLE_RECORD_BYTES: usize = 32;
+
+/// Surface parameters of a mesh request, in the query string. Absent ones take the
+/// engine's defaults for the scene's particle spacing.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshQuery {
+    /// Marching-cubes cell size, metres (default: half the particle spacing).
+    pub cell_size: Option<f32>,
+    /// Colour-field kernel radius, metres (default: twice the particle spacing).
+    pub kernel_radius: Option<f32>,
+    /// Iso-level, strictly between 0 and 1 (default 0.5).
+    pub iso_level: Option<f32>,
+    /// Taubin smoothing iterations, 0..=100 (default 2).
+    pub smoothing_iterations: Option<u32>,
+    /// Spray floor: 0 (off, default) or between iso_level and 1.
+    pub min_particle_field: Option<f32>,
+    /// Include the per-vertex `_SPEED` attribute (default true).
+    pub speed: Option<bool>,
+}
+
+impl MeshQuery {
+    /// The engine's parameters for particles `spacing` metres apart, validated.
+    pub fn params(&self, spacing: f32) -> Result<SurfaceParams, ApiError> {
+        let mut p = SurfaceParams::for_spacing(spacing);
+        if let Some(c) = self.cell_size {
+            p.cell_size = c;
+            // Keep the kernel at its default reach unless asked, but never below a cell.
+            p.kernel_radius = p.kernel_radius.max(c);
+        }
+        if let Some(k) = self.kernel_radius {
+            p.kernel_radius = k;
+        }
+        if let Some(i) = self.iso_level {
+            p.iso_level = i;
+        }
+        if let Some(s) = self.smoothing_iterations {
+            p.smoothing_iterations = s;
+        }
+        if let Some(m) = self.min_particle_field {
+            p.min_particle_field = m;
+        }
+        p.validate().map_err(ApiError::from_surface)?;
+        Ok(p)
+    }
+
+    fn key(&self, p: &SurfaceParams) -> String {
+        format!(
+            "glb:{}:{}:{}:{}:{}:{}",
+            p.cell_size,
+            p.kernel_radius,
+            p.iso_level,
+            p.smoothing_iterations,
+            p.min_particle_field,
+            self.speed.unwrap_or(true)
+        )
+    }
+}
+
+/// The current frame's mesh as `.glb` bytes: (frame, bytes). Cached per frame and
+/// parameters; computed on the compute pool.
+pub async fn mesh_glb(
+    session: &Arc<Session>,
+    compute: &Compute,
+    q: &MeshQuery,
+) -> Result<(u64, Arc<Vec<u8>>), ApiError> {
+    let params = q.params(session.status().particle_spacing)?;
+    let key = q.key(&params);
+    let frame = *session.frames.borrow();
+    if let Some(hit) = lock(&session.cache).output(frame, &key) {
+        return Ok((frame, hit));
+    }
+    let (s, speed) = (session.clone(), q.speed.unwrap_or(true));
+    compute
+        .run(move || {
+            let snap = s.snapshot_blocking();
+            if let Some(hit) = lock(&s.cache).output(snap.frame, &key) {
+                return Ok((snap.frame, hit));
+            }
+            let velocities = speed.then_some(snap.velocity.as_slice());
+            let mesh =
+                extract(&snap.position, velocities, &params).map_err(ApiError::from_surface)?;
+            let glb = encode_glb(&mesh).map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+            let glb = Arc::new(glb);
+            lock(&s.cache).put_output(snap.frame, key, glb.clone());
+            Ok((snap.frame, glb))
+        })
+        .await
+}
+
+/// The current frame's particles.
+pub async fn snapshot(
+    session: &Arc<Session>,
+    compute: &Compute,
+) -> Result<Arc<Snapshot>, ApiError> {
+    let frame = *session.frames.borrow();
+    if let Some(hit) = lock(&session.cache).snapshot(frame) {
+        return Ok(hit);
+    }
+    let s = session.clone();
+    compute.run(move || Ok(s.snapshot_blocking())).await
+}
+
+/// The binary particle layout: a 16-byte header (`TWP1`, count u32, frame u64) and one
+/// 32-byte record per particle (position xyz m, velocity xyz m/s, density kg/m³ as f32,
+/// id u32), all little-endian, z up.
+pub fn particles_binary(s: &Snapshot) -> Vec<u8> {
+    let n = s.position.len();
+    let mut out = Vec::with_capacity(PARTICLES_HEADER_BYTES + n * PARTICLE_RECORD_BYTES);
+    out.extend_from_slice(PARTICLES_MAGIC);
+    out.extend_from_slice(&(n as u32).to_le_bytes());
+    out.extend_from_slice(&s.frame.to_le_bytes());
+    for i in 0..n {
+        for v in [s.position[i], s.velocity[i]] {
+            for c in v.to_array() {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&s.density[i].to_le_bytes());
+        out.extend_from_slice(&s.id[i].to_le_bytes());
+    }
+    out
+}
+
+/// The JSON particle layout: one array per attribute.
+#[derive(Serialize)]
+pub struct ParticlesJson<'a> {
+    /// Frame number.
+    pub frame: u64,
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// Number of particles.
+    pub count: usize,
+    /// Positions, metres, z up.
+    pub position: Vec<[f32; 3]>,
+    /// Velocities, m/s.
+    pub velocity: Vec<[f32; 3]>,
+    /// Densities, kg/m³.
+    pub density: &'a [f32],
+    /// Stable ids.
+    pub id: &'a [u32],
+}
+
+impl<'a> ParticlesJson<'a> {
+    /// The JSON view of a snapshot.
+    pub fn new(s: &'a Snapshot) -> Self {
+        Self {
+            frame: s.frame,
+            time: s.time,
+            count: s.position.len(),
+            position: s.position.iter().map(|v| v.to_array()).collect(),
+            velocity: s.velocity.iter().map(|v| v.to_array()).collect(),
+            density: &s.density,
+            id: &s.id,
+        }
+    }
+}

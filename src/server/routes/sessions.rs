@@ -1,0 +1,199 @@
+//! `/v1/sessions`: create, list, show, delete, step, run and pause.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use serde_json::Value;
+
+use crate::server::AppState;
+use crate::server::error::ApiError;
+use crate::server::extract::{ApiJson, parse_json};
+use crate::server::scene_input::resolve_scene;
+use crate::server::sessions::{RunMode, Session, SessionStatus};
+
+/// Body of `POST /v1/sessions`: exactly one of `preset` and `scene`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CreateSession {
+    /// A preset name, or `scaled_dam_break:N` for the benchmark dam break of ≈N particles.
+    pub preset: Option<String>,
+    /// A full scene (see `GET /v1/presets/{name}` for examples).
+    pub scene: Option<Value>,
+    /// Merged into the preset or scene: objects merge key by key, anything else replaces.
+    pub overrides: Option<Value>,
+}
+
+/// `POST /v1/sessions` → 201, `Location` and the status.
+pub async fn create(
+    State(state): State<AppState>,
+    ApiJson(body): ApiJson<CreateSession>,
+) -> Result<Response, ApiError> {
+    let (scene, prefix) = resolve_scene(
+        body.preset.as_deref(),
+        body.scene.as_ref(),
+        body.overrides.as_ref(),
+    )?;
+    let sessions = state.clone();
+    let session = state
+        .compute
+        .run(move || sessions.sessions.create_blocking(scene, prefix))
+        .await?;
+    state.metrics.sessions_created.inc();
+    let location = format!("/v1/sessions/{}", session.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        axum::Json(session.status()),
+    )
+        .into_response())
+}
+
+/// `GET /v1/sessions`.
+pub async fn list(State(state): State<AppState>) -> axum::Json<Value> {
+    let all: Vec<SessionStatus> = state.sessions.list().iter().map(|s| s.status()).collect();
+    axum::Json(serde_json::json!({ "sessions": all }))
+}
+
+/// `GET /v1/sessions/{id}`: answers at once, even while the session computes.
+pub async fn show(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::Json<SessionStatus>, ApiError> {
+    Ok(axum::Json(state.sessions.get(&id)?.status()))
+}
+
+/// `DELETE /v1/sessions/{id}` → 204.
+pub async fn remove(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    state.sessions.remove(&id)?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// Body of `POST /v1/sessions/{id}/step`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepBody {
+    /// Frames to advance, at least 1 (default 1).
+    #[serde(default = "one")]
+    pub frames: u64,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// `POST /v1/sessions/{id}/step`: advances and answers the new status. The body is
+/// optional (one frame).
+pub async fn step(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    body: axum::body::Bytes,
+) -> Result<axum::Json<SessionStatus>, ApiError> {
+    let session = state.sessions.get(&id)?;
+    let frames = if body.is_empty() {
+        1
+    } else {
+        parse_json::<StepBody>(&body)?.frames
+    };
+    let max = state.config.limits.max_frames_per_step;
+    if frames == 0 {
+        return Err(ApiError::field("frames", "must be at least 1"));
+    }
+    if frames > max {
+        return Err(ApiError::limit(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "max_frames_per_step",
+            format!("frames: {frames} is more than the limit of {max} per step"),
+        ));
+    }
+    if session.running().is_some() {
+        return Err(ApiError::Conflict(
+            "the session is running; pause it before stepping".into(),
+        ));
+    }
+    if let Some(f) = session.status().failure {
+        return Err(ApiError::Conflict(format!(
+            "the simulation has failed: {f}"
+        )));
+    }
+    let s = session.clone();
+    let status = state.compute.run(move || s.step_blocking(frames)).await?;
+    state.metrics.frames_stepped.add(frames);
+    Ok(axum::Json(status))
+}
+
+/// Body of `POST /v1/sessions/{id}/run`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunBody {
+    /// `realtime` (default) or `fast`.
+    #[serde(default = "realtime")]
+    pub mode: RunMode,
+}
+
+fn realtime() -> RunMode {
+    RunMode::Realtime
+}
+
+/// `POST /v1/sessions/{id}/run`: steps continuously until paused. Body optional.
+pub async fn run(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    body: axum::body::Bytes,
+) -> Result<axum::Json<SessionStatus>, ApiError> {
+    let session = state.sessions.get(&id)?;
+    let mode = if body.is_empty() {
+        RunMode::Realtime
+    } else {
+        parse_json::<RunBody>(&body)?.mode
+    };
+    if let Some(f) = session.status().failure {
+        return Err(ApiError::Conflict(format!(
+            "the simulation has failed: {f}"
+        )));
+    }
+    if let Some(generation) = session.start_run(mode) {
+        tokio::spawn(run_loop(state.clone(), session.clone(), generation));
+    }
+    Ok(axum::Json(session.status()))
+}
+
+/// `POST /v1/sessions/{id}/pause`: stops after the current frame.
+pub async fn pause(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::Json<SessionStatus>, ApiError> {
+    let session = state.sessions.get(&id)?;
+    session.pause();
+    Ok(axum::Json(session.status()))
+}
+
+/// Steps `session` one frame at a time, each on the compute pool, until it is paused,
+/// deleted or fails. In real-time mode it sleeps out the rest of each frame's `frame_dt`.
+async fn run_loop(state: AppState, session: Arc<Session>, generation: u64) {
+    let frame_dt = Duration::from_secs_f32(session.status().frame_dt);
+    while let Some(mode) = session.run_mode(generation) {
+        let t0 = Instant::now();
+        let s = session.clone();
+        match state.compute.run(move || s.step_blocking(1)).await {
+            Ok(_) => state.metrics.frames_stepped.add(1),
+            Err(e) => {
+                tracing::warn!(session = %session.id, error = %e, "run stopped");
+                session.pause();
+                break;
+            }
+        }
+        if mode == RunMode::Realtime {
+            tokio::time::sleep_until((t0 + frame_dt).into()).await;
+        } else {
+            // Let other tasks in between frames.
+            tokio::task::yield_now().await;
+        }
+    }
+}

@@ -1,0 +1,339 @@
+//! The session store. Each session owns its simulation behind a std `Mutex` (a std one,
+//! not a tokio one, because it is only ever held on a blocking compute thread, never across
+//! an `.await`), a published status that readers get without touching the simulation, and a
+//! cache of what was derived from the current frame.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::SystemTime;
+
+use axum::http::StatusCode;
+use glam::Vec3;
+use serde::Serialize;
+use tokio::sync::watch;
+
+use super::cache::FrameCache;
+use super::config::ServerLimits;
+use super::error::ApiError;
+use crate::engine::scene::{Limits, Scene, validate};
+use crate::engine::sim::{FrameReport, Health, Simulation};
+
+/// How a running session paces itself.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunMode {
+    /// One frame per `frame_dt` of wall time (or slower, if computing takes longer).
+    Realtime,
+    /// Frames back to back.
+    Fast,
+}
+
+/// What `GET /v1/sessions/{id}` answers.
+#[derive(Clone, Debug, Serialize)]
+pub struct SessionStatus {
+    /// Session id.
+    pub id: String,
+    /// Scene name (the preset's name for presets).
+    pub scene: Option<String>,
+    /// Frames stepped so far.
+    pub frame: u64,
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// Length of one frame, seconds.
+    pub frame_dt: f32,
+    /// Particles alive now.
+    pub particles: usize,
+    /// Most particles the scene can hold (what the session counts against the limits).
+    pub max_particles: usize,
+    /// Rest spacing of the particles, metres.
+    pub particle_spacing: f32,
+    /// `realtime` or `fast` while running, absent when paused.
+    pub running: Option<RunMode>,
+    /// Substeps of the last frame.
+    pub substeps: u32,
+    /// Whether the last frame hit `solver.max_substeps`.
+    pub capped: bool,
+    /// Health after the last frame.
+    pub health: Health,
+    /// Why the simulation stopped, if it blew up.
+    pub failure: Option<String>,
+    /// Heap bytes of the simulation state.
+    pub heap_bytes: usize,
+    /// Creation time, seconds since the Unix epoch.
+    pub created_unix_s: u64,
+}
+
+/// The particle state of one frame, copied out so that meshing and encoding never hold the
+/// simulation lock.
+#[derive(Debug)]
+pub struct Snapshot {
+    /// Frame number.
+    pub frame: u64,
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// Positions, metres, z up.
+    pub position: Vec<Vec3>,
+    /// Velocities, m/s.
+    pub velocity: Vec<Vec3>,
+    /// Densities, kg/m³.
+    pub density: Vec<f32>,
+    /// Stable particle ids.
+    pub id: Vec<u32>,
+}
+
+/// One simulation session.
+pub struct Session {
+    /// Session id (`s` and a number).
+    pub id: String,
+    /// The scene the session was built from.
+    pub scene: Scene,
+    sim: Mutex<Simulation>,
+    status: Mutex<SessionStatus>,
+    /// Outputs derived from the current frame.
+    pub cache: Mutex<FrameCache>,
+    /// The latest frame number; streams wait on it (a watch keeps only the latest value,
+    /// which is what makes a slow stream skip frames instead of queueing them).
+    pub frames: watch::Sender<u64>,
+    /// Run generation: bumped by every run/pause so an old run loop sees it is stale.
+    run: Mutex<(Option<RunMode>, u64)>,
+    /// Set when the session is deleted, so streams close.
+    pub closed: watch::Sender<bool>,
+}
+
+/// Locks a mutex, ignoring poisoning: a panic inside an engine call leaves the state as it
+/// was after the last completed operation, which is still safe to read.
+pub fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl Session {
+    /// The status as of the last completed frame; never waits for a step.
+    pub fn status(&self) -> SessionStatus {
+        lock(&self.status).clone()
+    }
+
+    /// Advances `frames` frames. Blocking: call it on the compute pool.
+    pub fn step_blocking(&self, frames: u64) -> Result<SessionStatus, ApiError> {
+        let mut sim = lock(&self.sim);
+        for _ in 0..frames {
+            match sim.step_frame() {
+                Ok(report) => self.publish(&sim, Some(&report)),
+                Err(e) => {
+                    self.publish(&sim, None);
+                    return Err(e.into());
+                }
+            }
+        }
+        Ok(self.status())
+    }
+
+    fn publish(&self, sim: &Simulation, report: Option<&FrameReport>) {
+        {
+            let mut s = lock(&self.status);
+            s.frame = sim.frame();
+            s.time = sim.time();
+            s.particles = sim.particles().len();
+            s.health = *sim.health();
+            s.failure = sim.failure().map(|e| e.to_string());
+            s.heap_bytes = sim.heap_bytes();
+            if let Some(r) = report {
+                s.substeps = r.substeps;
+                s.capped = r.capped;
+            }
+        }
+        self.frames.send_replace(sim.frame());
+    }
+
+    /// The current frame's particles, from the cache or copied out of the simulation.
+    /// Blocking (it may wait for a step to finish): call it on the compute pool.
+    pub fn snapshot_blocking(&self) -> Arc<Snapshot> {
+        let frame = *self.frames.borrow();
+        if let Some(s) = lock(&self.cache).snapshot(frame) {
+            return s;
+        }
+        let sim = lock(&self.sim);
+        let p = sim.particles();
+        let snap = Arc::new(Snapshot {
+            frame: sim.frame(),
+            time: sim.time(),
+            position: p.position.clone(),
+            velocity: p.velocity.clone(),
+            density: p.density.clone(),
+            id: p.id.clone(),
+        });
+        drop(sim);
+        lock(&self.cache).put_snapshot(snap.clone());
+        snap
+    }
+
+    /// Whether and how the session is running.
+    pub fn running(&self) -> Option<RunMode> {
+        lock(&self.run).0
+    }
+
+    /// Marks the session running in `mode`; returns the generation the run loop must check,
+    /// or `None` if a loop is already running (its mode is switched instead).
+    pub fn start_run(&self, mode: RunMode) -> Option<u64> {
+        let mut run = lock(&self.run);
+        let was_running = run.0.is_some();
+        run.0 = Some(mode);
+        lock(&self.status).running = Some(mode);
+        if was_running {
+            return None;
+        }
+        run.1 += 1;
+        Some(run.1)
+    }
+
+    /// Stops a run loop after its current frame.
+    pub fn pause(&self) {
+        let mut run = lock(&self.run);
+        run.0 = None;
+        run.1 += 1;
+        lock(&self.status).running = None;
+    }
+
+    /// The mode a run loop of generation `generation` should go on in, if any.
+    pub fn run_mode(&self, generation: u64) -> Option<RunMode> {
+        let run = lock(&self.run);
+        if run.1 == generation { run.0 } else { None }
+    }
+}
+
+/// All live sessions.
+pub struct Sessions {
+    map: Mutex<HashMap<String, Arc<Session>>>,
+    next_id: AtomicU64,
+    limits: ServerLimits,
+}
+
+impl Sessions {
+    /// An empty store enforcing `limits`.
+    pub fn new(limits: ServerLimits) -> Self {
+        Self {
+            map: Mutex::new(HashMap::new()),
+            next_id: AtomicU64::new(1),
+            limits,
+        }
+    }
+
+    /// Validates `scene` and builds its session. Blocking (building fills the particle
+    /// lattice): call it on the compute pool. `prefix` names where the scene came from in
+    /// error messages (`scene` or `overrides`).
+    pub fn create_blocking(&self, scene: Scene, prefix: &str) -> Result<Arc<Session>, ApiError> {
+        let limits = Limits {
+            max_particles: self.limits.max_particles,
+            max_grid_cells: self.limits.max_grid_cells,
+        };
+        let valid = validate(&scene, &limits).map_err(|e| ApiError::from_scene(prefix, e))?;
+        let max_particles = valid.max_particles;
+        // Check the limits before the (possibly large) allocation, again after it under the
+        // lock so that concurrent creations cannot both pass.
+        self.admit(max_particles)?;
+        let frame_dt = scene.solver.frame_dt;
+        let sim = Simulation::new(valid);
+        let mut map = lock(&self.map);
+        self.admit_locked(&map, max_particles)?;
+        let id = format!("s{}", self.next_id.fetch_add(1, Ordering::Relaxed));
+        let status = SessionStatus {
+            id: id.clone(),
+            scene: scene.name.clone(),
+            frame: sim.frame(),
+            time: sim.time(),
+            frame_dt,
+            particles: sim.particles().len(),
+            max_particles,
+            particle_spacing: sim.fluid().spacing,
+            running: None,
+            substeps: 0,
+            capped: false,
+            health: *sim.health(),
+            failure: None,
+            heap_bytes: sim.heap_bytes(),
+            created_unix_s: SystemTime::now()
+                .duration_since(SystemTime::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+        };
+        let session = Arc::new(Session {
+            id: id.clone(),
+            scene,
+            frames: watch::Sender::new(sim.frame()),
+            sim: Mutex::new(sim),
+            status: Mutex::new(status),
+            cache: Mutex::new(FrameCache::default()),
+            run: Mutex::new((None, 0)),
+            closed: watch::Sender::new(false),
+        });
+        map.insert(id, session.clone());
+        Ok(session)
+    }
+
+    fn admit(&self, particles: usize) -> Result<(), ApiError> {
+        let map = lock(&self.map);
+        self.admit_locked(&map, particles)
+    }
+
+    fn admit_locked(
+        &self,
+        map: &HashMap<String, Arc<Session>>,
+        particles: usize,
+    ) -> Result<(), ApiError> {
+        if map.len() >= self.limits.max_sessions {
+            return Err(ApiError::limit(
+                StatusCode::TOO_MANY_REQUESTS,
+                "max_sessions",
+                format!(
+                    "{} sessions are live, the limit; delete one first",
+                    map.len()
+                ),
+            ));
+        }
+        let used: usize = map.values().map(|s| s.status().max_particles).sum();
+        if used + particles > self.limits.max_total_particles {
+            return Err(ApiError::limit(
+                StatusCode::TOO_MANY_REQUESTS,
+                "max_total_particles",
+                format!(
+                    "live sessions hold up to {used} particles; {particles} more would pass \
+                     the limit of {}",
+                    self.limits.max_total_particles
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The session with that id.
+    pub fn get(&self, id: &str) -> Result<Arc<Session>, ApiError> {
+        lock(&self.map)
+            .get(id)
+            .cloned()
+            .ok_or_else(|| ApiError::NotFound(format!("no session `{id}`")))
+    }
+
+    /// Every session, oldest first.
+    pub fn list(&self) -> Vec<Arc<Session>> {
+        let mut all: Vec<_> = lock(&self.map).values().cloned().collect();
+        all.sort_by_key(|s| s.id[1..].parse::<u64>().unwrap_or(0));
+        all
+    }
+
+    /// Removes a session: its run loop stops and its streams close.
+    pub fn remove(&self, id: &str) -> Result<(), ApiError> {
+        let session = lock(&self.map)
+            .remove(id)
+            .ok_or_else(|| ApiError::NotFound(format!("no session `{id}`")))?;
+        session.pause();
+        session.closed.send_replace(true);
+        Ok(())
+    }
+
+    /// Stops every run loop and closes every stream (server shutdown).
+    pub fn close_all(&self) {
+        for s in lock(&self.map).values() {
+            s.pause();
+            s.closed.send_replace(true);
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! `GET /v1/sessions/{id}/stream`: a WebSocket that pushes the session's meshes, particles
+//! or frames as it runs.
+//!
+//! What and how often is chosen in the query (`kind`, `every`, and the mesh parameters).
+//! Each binary message is a 32-byte little-endian header ([`HEADER_BYTES`]) then the
+//! payload. A client gets the current frame at once, then one message whenever the session
+//! has moved `every` frames on from the last one sent. Frames are never queued: the stream
+//! waits on a `watch` of the session's latest frame, so a slow client skips frames and the
+//! server holds at most one message per client. The server ends a stream with a close frame:
+//! 1000 when the client asked, 1001 when the session is deleted or the server shuts down,
+//! 1011 when the output cannot be made.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade, close_code};
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use axum::response::Response;
+use serde::Deserialize;
+
+use super::AppState;
+use super::error::ApiError;
+use super::extract::ApiQuery;
+use super::outputs::{MeshQuery, mesh_glb, particles_binary, snapshot};
+use super::sessions::Session;
+
+/// Magic of every stream message.
+pub const MAGIC: &[u8; 4] = b"TWS1";
+/// Bytes of the message header: magic (4), kind u8, 3 reserved, frame u64, time f64,
+/// payload length u32, 4 reserved.
+pub const HEADER_BYTES: usize = 32;
+/// A client that has not taken a message within this long is dropped: its socket buffers
+/// are full and it is not reading.
+const SEND_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// What a stream carries.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum StreamKind {
+    /// `.glb` meshes (header kind 2).
+    #[default]
+    Mesh,
+    /// The binary particle layout of `GET …/particles` (header kind 1).
+    Particles,
+    /// PNG frames (header kind 3); not in this build yet.
+    Frame,
+}
+
+impl StreamKind {
+    fn code(self) -> u8 {
+        match self {
+            StreamKind::Particles => 1,
+            StreamKind::Mesh => 2,
+            StreamKind::Frame => 3,
+        }
+    }
+}
+
+/// The stream's query. Mesh parameters are as for `mesh.glb`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StreamQuery {
+    /// `mesh` (default), `particles` or `frame`.
+    pub kind: Option<StreamKind>,
+    /// Send at most one message per this many frames, 1..=1000 (default 1).
+    pub every: Option<u64>,
+    /// As for `mesh.glb`.
+    pub cell_size: Option<f32>,
+    /// As for `mesh.glb`.
+    pub kernel_radius: Option<f32>,
+    /// As for `mesh.glb`.
+    pub iso_level: Option<f32>,
+    /// As for `mesh.glb`.
+    pub smoothing_iterations: Option<u32>,
+    /// As for `mesh.glb`.
+    pub min_particle_field: Option<f32>,
+    /// As for `mesh.glb`.
+    pub speed: Option<bool>,
+}
+
+/// A message header.
+pub fn header(kind: u8, frame: u64, time: f64, payload_len: usize) -> [u8; HEADER_BYTES] {
+    let mut h = [0u8; HEADER_BYTES];
+    h[0..4].copy_from_slice(MAGIC);
+    h[4] = kind;
+    h[8..16].copy_from_slice(&frame.to_le_bytes());
+    h[16..24].copy_from_slice(&time.to_le_bytes());
+    h[24..28].copy_from_slice(&(payload_len as u32).to_le_bytes());
+    h
+}
+
+/// The upgrade: checks the session, the query and the stream limit before accepting.
+pub async fn upgrade(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<StreamQuery>,
+    ws: WebSocketUpgrade,
+) -> Result<Response, ApiError> {
+    let session = state.sessions.get(&id)?;
+    let kind = q.kind.unwrap_or_default();
+    let every = q.every.unwrap_or(1);
+    if !(1..=1000).contains(&every) {
+        return Err(ApiError::field(
+            "every",
+            "must be between 1 and 1000 frames",
+        ));
+    }
+    let mesh = MeshQuery {
+        cell_size: q.cell_size,
+        kernel_radius: q.kernel_radius,
+        iso_level: q.iso_level,
+        smoothing_iterations: q.smoothing_iterations,
+        min_particle_field: q.min_particle_field,
+        speed: q.speed,
+    };
+    mesh.params(session.status().particle_spacing)?;
+    if kind == StreamKind::Frame {
+        return Err(super::render::not_implemented());
+    }
+    let permit = state.streams.clone().try_acquire_owned().map_err(|_| {
+        ApiError::limit(
+            StatusCode::TOO_MANY_REQUESTS,
+            "max_streams",
+            format!(
+                "{} streams are open, the limit",
+                state.config.limits.max_streams
+            ),
+        )
+    })?;
+    Ok(ws
+        .max_message_size(64 << 10)
+        .on_upgrade(move |socket| async move {
+            let _permit = permit;
+            state.metrics.streams_open.add(1);
+            serve(socket, state.clone(), session, kind, every, mesh).await;
+            state.metrics.streams_open.sub(1);
+        }))
+}
+
+/// Why a stream ended.
+enum End {
+    Client,
+    GoingAway(&'static str),
+    Error(String),
+    Gone,
+}
+
+async fn serve(
+    mut socket: WebSocket,
+    state: AppState,
+    session: Arc<Session>,
+    kind: StreamKind,
+    every: u64,
+    mesh: MeshQuery,
+) {
+    let mut frames = session.frames.subscribe();
+    let mut closed = session.closed.subscribe();
+    let mut shutdown = state.shutdown.clone();
+    let mut last_sent: Option<u64> = None;
+    let end = loop {
+        let frame = *frames.borrow_and_update();
+        if last_sent.is_none_or(|l| frame >= l + every) {
+            let message = match make(&state, &session, kind, &mesh).await {
+                Ok(m) => m,
+                Err(e) => break End::Error(e.to_string()),
+            };
+            last_sent = Some(frame);
+            match tokio::time::timeout(SEND_TIMEOUT, socket.send(Message::Binary(message.into())))
+                .await
+            {
+                Ok(Ok(())) => state.metrics.stream_messages.inc(),
+                _ => break End::Gone,
+            }
+            continue;
+        }
+        tokio::select! {
+            changed = frames.changed() => if changed.is_err() { break End::GoingAway("session deleted") },
+            _ = closed.changed() => break End::GoingAway("session deleted"),
+            _ = shutdown.changed() => break End::GoingAway("server shutting down"),
+            msg = socket.recv() => match msg {
+                Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break End::Client,
+                // Pings are answered by the WebSocket layer; other messages are ignored.
+                Some(Ok(_)) => {}
+            },
+        }
+        if *closed.borrow() {
+            break End::GoingAway("session deleted");
+        }
+    };
+    let (code, reason) = match end {
+        End::Client => (close_code::NORMAL, "bye".to_string()),
+        End::GoingAway(why) => (close_code::AWAY, why.to_string()),
+        End::Error(e) => (close_code::ERROR, e.chars().take(120).collect()),
+        End::Gone => return,
+    };
+    let frame = CloseFrame {
+        code,
+        reason: reason.into(),
+    };
+    let _ = tokio::time::timeout(
+        Duration::from_secs(2),
+        socket.send(Message::Close(Some(frame))),
+    )
+    .await;
+}
+
+/// One message of the current frame: header and payload.
+async fn make(
+    state: &AppState,
+    session: &Arc<Session>,
+    kind: StreamKind,
+    mesh: &MeshQuery,
+) -> Result<Vec<u8>, ApiError> {
+    let (frame, time, payload) = match kind {
+        StreamKind::Mesh => {
+            let (frame, glb) = mesh_glb(session, &state.compute, mesh).await?;
+            state.metrics.meshes.inc();
+            let time = frame as f64 * session.status().frame_dt as f64;
+            (frame, time, glb.as_ref().clone())
+        }
+        StreamKind::Particles => {
+            let snap = snapshot(session, &state.compute).await?;
+            let s = snap.clone();
+            let bytes = state.compute.run(move || Ok(particles_binary(&s))).await?;
+            (snap.frame, snap.time, bytes)
+        }
+        StreamKind::Frame => return Err(super::render::not_implemented()),
+    };
+    let mut out = Vec::with_capacity(HEADER_BYTES + payload.len());
+    out.extend_from_slice(&header(kind.code(), frame, time, payload.len()));
+    out.extend_from_slice(&payload);
+    Ok(out)
+}
