@@ -96,8 +96,6 @@ pub fn app(state: AppState) -> Router {
     }
     router
         .fallback(|| async { ApiError::NotFound("no such route".into()) })
-        .layer(axum::middleware::map_response(extract::json_errors))
-        .layer(axum::middleware::from_fn_with_state(state.clone(), count))
         .layer(CompressionLayer::new())
         .layer(DefaultBodyLimit::max(limits.max_body_bytes))
         .layer(RequestBodyLimitLayer::new(limits.max_body_bytes))
@@ -105,6 +103,9 @@ pub fn app(state: AppState) -> Router {
             StatusCode::REQUEST_TIMEOUT,
             limits.request_timeout(),
         ))
+        // Outside the limit and timeout layers, so their errors get the JSON shape too.
+        .layer(axum::middleware::map_response(extract::json_errors))
+        .layer(axum::middleware::from_fn_with_state(state.clone(), count))
         .layer(CorsLayer::permissive())
         // One INFO line per request: its method, path, status and latency.
         .layer(

@@ -161,11 +161,12 @@ async fn serve(
     let end = loop {
         let frame = *frames.borrow_and_update();
         if last_sent.is_none_or(|l| frame >= l + every) {
-            let message = match make(&state, &session, kind, &mesh).await {
+            let (sent_frame, message) = match make(&state, &session, kind, &mesh).await {
                 Ok(m) => m,
                 Err(e) => break End::Error(e.to_string()),
             };
-            last_sent = Some(frame);
+            // The output may be of a later frame than the one that woke us.
+            last_sent = Some(sent_frame.max(frame));
             match tokio::time::timeout(SEND_TIMEOUT, socket.send(Message::Binary(message.into())))
                 .await
             {
@@ -211,7 +212,7 @@ async fn make(
     session: &Arc<Session>,
     kind: StreamKind,
     mesh: &MeshQuery,
-) -> Result<Vec<u8>, ApiError> {
+) -> Result<(u64, Vec<u8>), ApiError> {
     let (frame, time, payload) = match kind {
         StreamKind::Mesh => {
             let (frame, glb) = mesh_glb(session, &state.compute, mesh).await?;
@@ -230,5 +231,5 @@ async fn make(
     let mut out = Vec::with_capacity(HEADER_BYTES + payload.len());
     out.extend_from_slice(&header(kind.code(), frame, time, payload.len()));
     out.extend_from_slice(&payload);
-    Ok(out)
+    Ok((frame, out))
 }

@@ -1,0 +1,418 @@
+//! The HTTP API against a real server: the session flow, every limit and every class of
+//! bad input with its documented error.
+
+mod common;
+
+use common::{TestServer, error_of, small_scene};
+use serde_json::{Value, json};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn session_flow_create_step_particles_mesh_frame_delete() {
+    let srv = TestServer::start("flow", |_| {}).await;
+    let presets: Value = srv.get("/v1/presets").await.json().await.unwrap();
+    let names: Vec<&str> = presets["presets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        names.contains(&"dam_break") && names.contains(&"drop"),
+        "{names:?}"
+    );
+
+    let res = srv
+        .post_json("/v1/sessions", json!({ "scene": small_scene() }))
+        .await;
+    assert_eq!(res.status(), 201);
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    let created: Value = res.json().await.unwrap();
+    let id = created["id"].as_str().unwrap();
+    assert_eq!(location, format!("/v1/sessions/{id}"));
+    assert_eq!(created["frame"], 0);
+    let n = created["particles"].as_u64().unwrap() as usize;
+    assert!(n > 1000, "{created}");
+
+    let stepped: Value = srv
+        .post_json(&format!("{location}/step"), json!({ "frames": 3 }))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(stepped["frame"], 3);
+    let status: Value = srv.get(&location).await.json().await.unwrap();
+    assert_eq!(status["frame"], 3);
+    assert!(status["substeps"].as_u64().unwrap() >= 1);
+
+    // Particles as JSON.
+    let res = srv.get(&format!("{location}/particles")).await;
+    assert_eq!(res.headers()["x-frame"], "3");
+    let p: Value = res.json().await.unwrap();
+    assert_eq!(p["count"].as_u64().unwrap() as usize, n);
+    assert_eq!(p["position"].as_array().unwrap().len(), n);
+    let first = p["position"][0].as_array().unwrap();
+    assert_eq!(first.len(), 3);
+
+    // The same particles in the binary layout.
+    let res = srv
+        .client
+        .get(srv.url(&format!("{location}/particles")))
+        .header("accept", "application/octet-stream")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(res.headers()["content-type"], "application/octet-stream");
+    let bin = res.bytes().await.unwrap();
+    assert_eq!(&bin[0..4], b"TWP1");
+    assert_eq!(
+        u32::from_le_bytes(bin[4..8].try_into().unwrap()) as usize,
+        n
+    );
+    assert_eq!(u64::from_le_bytes(bin[8..16].try_into().unwrap()), 3);
+    assert_eq!(bin.len(), 16 + 32 * n);
+    let f = |o: usize| f32::from_le_bytes(bin[o..o + 4].try_into().unwrap());
+    for (k, v) in first.iter().enumerate() {
+        assert_eq!(f(16 + 4 * k), v.as_f64().unwrap() as f32);
+    }
+    let id0 = u32::from_le_bytes(bin[16 + 28..16 + 32].try_into().unwrap());
+    assert_eq!(id0 as u64, p["id"][0].as_u64().unwrap());
+
+    // The mesh parses as glTF and has triangles; asking again is a cache hit, same bytes.
+    let res = srv
+        .get(&format!("{location}/mesh.glb?cell_size=0.005"))
+        .await;
+    assert_eq!(res.status(), 200);
+    assert_eq!(res.headers()["content-type"], "model/gltf-binary");
+    let glb = res.bytes().await.unwrap();
+    let gltf = gltf::Gltf::from_slice(&glb).expect("mesh.glb parses");
+    let prim = gltf.meshes().next().unwrap().primitives().next().unwrap();
+    assert!(prim.indices().unwrap().count() >= 3);
+    let again = srv
+        .get(&format!("{location}/mesh.glb?cell_size=0.005"))
+        .await;
+    assert_eq!(again.bytes().await.unwrap(), glb);
+
+    // Frames: a PNG once the renderer is in, a documented 501 until then.
+    let res = srv
+        .get(&format!("{location}/frame.png?width=64&height=48"))
+        .await;
+    if res.status() == 200 {
+        assert_eq!(res.headers()["content-type"], "image/png");
+        let png = res.bytes().await.unwrap();
+        let img = image::load_from_memory(&png).expect("frame.png decodes");
+        assert_eq!((img.width(), img.height()), (64, 48));
+    } else {
+        assert_eq!(error_of(res, 501).await.0, "not_implemented");
+    }
+
+    let list: Value = srv.get("/v1/sessions").await.json().await.unwrap();
+    assert_eq!(list["sessions"].as_array().unwrap().len(), 1);
+    let res = srv.client.delete(srv.url(&location)).send().await.unwrap();
+    assert_eq!(res.status(), 204);
+    assert_eq!(error_of(srv.get(&location).await, 404).await.0, "not_found");
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn presets_with_overrides_and_health() {
+    let srv = TestServer::start("presets", |_| {}).await;
+    let scene: Value = srv.get("/v1/presets/drop").await.json().await.unwrap();
+    assert!(scene["fluid"].is_object());
+    let id = srv
+        .create(
+            json!({ "preset": "drop", "overrides": { "name": "shallow drop", "blocks": [
+            { "min": [0, 0, 0], "max": [0.5, 0.5, 0.03] } ] } }),
+        )
+        .await;
+    let s: Value = srv
+        .get(&format!("/v1/sessions/{id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(s["scene"], "shallow drop");
+    let full: Value = srv
+        .post_json("/v1/sessions", json!({ "preset": "drop" }))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(s["particles"].as_u64() < full["particles"].as_u64());
+    let h: Value = srv.get("/healthz").await.json().await.unwrap();
+    assert_eq!(h["status"], "ok");
+    let m = srv.get("/metrics").await;
+    assert!(
+        m.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/plain")
+    );
+    let text = m.text().await.unwrap();
+    assert!(text.contains("toonwater_sessions 2\n"), "{text}");
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_limit_answers_its_documented_error() {
+    let srv = TestServer::start("limits", |l| {
+        l.max_sessions = 2;
+        l.max_particles = 5_000;
+        l.max_total_particles = 6_000;
+        l.max_frames_per_step = 5;
+        l.max_image_pixels = 10_000;
+        l.max_body_bytes = 4_096;
+    })
+    .await;
+    // Particles per session: the drop preset has ≈14.6k.
+    let res = srv
+        .post_json("/v1/sessions", json!({ "preset": "drop" }))
+        .await;
+    assert_eq!(
+        error_of(res, 422).await,
+        ("limit_exceeded".into(), None, Some("max_particles".into()))
+    );
+    // Total particles: two small scenes of ≈2,000... then a third would pass 6,000.
+    let a = srv.create(json!({ "scene": small_scene() })).await;
+    let _b = srv.create(json!({ "scene": small_scene() })).await;
+    let res = srv
+        .post_json("/v1/sessions", json!({ "scene": small_scene() }))
+        .await;
+    let (code, _, limit) = error_of(res, 429).await;
+    assert_eq!(code, "limit_exceeded");
+    assert!(matches!(
+        limit.as_deref(),
+        Some("max_sessions") | Some("max_total_particles")
+    ));
+    // Frames per step.
+    let res = srv
+        .post_json(&format!("/v1/sessions/{a}/step"), json!({ "frames": 6 }))
+        .await;
+    assert_eq!(
+        error_of(res, 422).await.2.as_deref(),
+        Some("max_frames_per_step")
+    );
+    // Image pixels.
+    let res = srv
+        .get(&format!("/v1/sessions/{a}/frame.png?width=200&height=100"))
+        .await;
+    assert_eq!(
+        error_of(res, 422).await.2.as_deref(),
+        Some("max_image_pixels")
+    );
+    // Body size.
+    let big = json!({ "scene": { "name": "x".repeat(10_000) } });
+    let res = srv.post_json("/v1/sessions", big).await;
+    assert_eq!(
+        error_of(res, 413).await.2.as_deref(),
+        Some("max_body_bytes")
+    );
+    // Frames per job.
+    let res = srv
+        .post_json(
+            "/v1/jobs",
+            json!({ "scene": small_scene(), "frames": 1_000_000 }),
+        )
+        .await;
+    assert_eq!(
+        error_of(res, 422).await.2.as_deref(),
+        Some("max_frames_per_job")
+    );
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn total_particles_and_session_count_limits() {
+    let srv = TestServer::start("totals", |l| {
+        l.max_sessions = 10;
+        l.max_total_particles = 5_000;
+    })
+    .await;
+    srv.create(json!({ "scene": small_scene() })).await;
+    srv.create(json!({ "scene": small_scene() })).await;
+    let res = srv
+        .post_json("/v1/sessions", json!({ "scene": small_scene() }))
+        .await;
+    assert_eq!(
+        error_of(res, 429).await.2.as_deref(),
+        Some("max_total_particles")
+    );
+    srv.stop().await;
+
+    let srv = TestServer::start("count", |l| l.max_sessions = 1).await;
+    srv.create(json!({ "scene": small_scene() })).await;
+    let res = srv
+        .post_json("/v1/sessions", json!({ "scene": small_scene() }))
+        .await;
+    assert_eq!(error_of(res, 429).await.2.as_deref(), Some("max_sessions"));
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_input_is_a_4xx_naming_the_field() {
+    let srv = TestServer::start("bad", |_| {}).await;
+    let id = srv.create(json!({ "scene": small_scene() })).await;
+    let c = &srv.client;
+    // Not JSON at all.
+    let res = c
+        .post(srv.url("/v1/sessions"))
+        .header("content-type", "application/json")
+        .body("{not json")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(error_of(res, 400).await.0, "invalid_json");
+    // Not declared as JSON.
+    let res = c
+        .post(srv.url("/v1/sessions"))
+        .body("{}")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(error_of(res, 415).await.0, "unsupported_media_type");
+    // Unknown fields, wrong types, bad values: 422 with the field's path.
+    let cases = [
+        (json!({ "preset": "drop", "colour": 1 }), "colour"),
+        (json!({ "preset": "nope" }), "preset"),
+        (json!({}), "preset"),
+        (json!({ "preset": "drop", "scene": small_scene() }), "scene"),
+        (json!({ "scene": { "domain": 3 } }), "scene.domain"),
+        (
+            json!({ "preset": "drop", "overrides": { "fluid": { "stiffness": -1 } } }),
+            "overrides.fluid.stiffness",
+        ),
+        (
+            json!({ "preset": "drop", "overrides": { "blocks": [{ "min": [0, 0], "max": [1, 1, 1] }] } }),
+            "overrides.blocks[0].min",
+        ),
+    ];
+    for (body, field) in cases {
+        let res = srv.post_json("/v1/sessions", body.clone()).await;
+        let (code, f, _) = error_of(res, 422).await;
+        assert_eq!(
+            (code.as_str(), f.as_deref()),
+            ("invalid_field", Some(field)),
+            "{body}"
+        );
+    }
+    let step = format!("/v1/sessions/{id}/step");
+    for (body, field) in [
+        (json!({ "frames": 0 }), "frames"),
+        (json!({ "frames": -2 }), "frames"),
+        (json!({ "frames": "two" }), "frames"),
+        (json!({ "franes": 2 }), "franes"),
+    ] {
+        let (_, f, _) = error_of(srv.post_json(&step, body).await, 422).await;
+        assert_eq!(f.as_deref(), Some(field));
+    }
+    let run = format!("/v1/sessions/{id}/run");
+    let (_, f, _) = error_of(srv.post_json(&run, json!({ "mode": "warp" })).await, 422).await;
+    assert_eq!(f.as_deref(), Some("mode"));
+    // Query parameters.
+    for (query, field) in [
+        ("cell_size=abc", "cell_size"),
+        ("cell_size=-1", "cell_size"),
+        ("iso_level=2", "iso_level"),
+        ("smoothing_iterations=1000", "smoothing_iterations"),
+        ("bogus=1", "bogus"),
+    ] {
+        let res = srv
+            .get(&format!("/v1/sessions/{id}/mesh.glb?{query}"))
+            .await;
+        let (_, f, _) = error_of(res, 422).await;
+        assert_eq!(f.as_deref(), Some(field), "{query}");
+    }
+    for (query, field) in [
+        ("width=0", "width"),
+        ("camera=moon", "camera"),
+        ("width=x", "width"),
+    ] {
+        let res = srv
+            .get(&format!("/v1/sessions/{id}/frame.png?{query}"))
+            .await;
+        assert_eq!(
+            error_of(res, 422).await.1.as_deref(),
+            Some(field),
+            "{query}"
+        );
+    }
+    // Accept that allows neither particle format.
+    let res = c
+        .get(srv.url(&format!("/v1/sessions/{id}/particles")))
+        .header("accept", "text/csv")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(error_of(res, 406).await.0, "not_acceptable");
+    // Unknown ids, routes and methods.
+    for path in [
+        "/v1/sessions/s999",
+        "/v1/sessions/s999/mesh.glb",
+        "/v1/jobs/j0",
+        "/v1/presets/nope",
+        "/v2/nothing",
+    ] {
+        assert_eq!(
+            error_of(srv.get(path).await, 404).await.0,
+            "not_found",
+            "{path}"
+        );
+    }
+    let res = c.put(srv.url("/v1/sessions")).send().await.unwrap();
+    assert_eq!(error_of(res, 405).await.0, "method_not_allowed");
+    // Stepping a running session conflicts.
+    srv.post_json(&run, json!({ "mode": "fast" })).await;
+    let (code, _, _) = error_of(srv.post_json(&step, json!({ "frames": 1 })).await, 409).await;
+    assert_eq!(code, "conflict");
+    let paused: Value = srv
+        .post_json(&format!("/v1/sessions/{id}/pause"), json!({}))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(paused["running"].is_null());
+    // Nothing above was a server error.
+    let metrics = srv.get("/metrics").await.text().await.unwrap();
+    assert!(
+        metrics.contains("toonwater_http_server_errors_total 0\n"),
+        "{metrics}"
+    );
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn status_answers_while_a_long_step_computes() {
+    let srv = TestServer::start("busy", |l| l.compute_slots = 1).await;
+    let id = srv.create(json!({ "preset": "drop" })).await;
+    let url = srv.url(&format!("/v1/sessions/{id}/step"));
+    let client = srv.client.clone();
+    let long = tokio::spawn(async move {
+        client
+            .post(url)
+            .json(&json!({ "frames": 40 }))
+            .send()
+            .await
+            .unwrap()
+    });
+    // While the step holds the only compute slot, status, lists and metrics still answer,
+    // and see the frames advance.
+    let mut seen = Vec::new();
+    while !long.is_finished() {
+        let s: Value = srv
+            .get(&format!("/v1/sessions/{id}"))
+            .await
+            .json()
+            .await
+            .unwrap();
+        seen.push(s["frame"].as_u64().unwrap());
+        assert_eq!(srv.get("/healthz").await.status(), 200);
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    let res = long.await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
+    assert!(
+        seen.iter().any(|&f| f > 0 && f < 40),
+        "status saw intermediate frames: {seen:?}"
+    );
+    srv.stop().await;
+}

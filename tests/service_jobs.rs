@@ -1,0 +1,233 @@
+//! Jobs against a real server: to completion with monotone progress and an archive;
+//! cancel; and a restart that keeps finished jobs and marks an interrupted one.
+
+mod common;
+
+use common::{TestServer, error_of, small_scene};
+use serde_json::{Value, json};
+use std::time::Duration;
+
+async fn wait_for(srv: &TestServer, id: &str, done: impl Fn(&Value) -> bool) -> Vec<Value> {
+    let mut seen = Vec::new();
+    for _ in 0..1200 {
+        let r: Value = srv
+            .get(&format!("/v1/jobs/{id}"))
+            .await
+            .json()
+            .await
+            .unwrap();
+        let stop = done(&r);
+        seen.push(r);
+        if stop {
+            return seen;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("job {id} did not get there: {:?}", seen.last());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_runs_to_completion_with_monotone_progress_and_an_archive() {
+    let srv = TestServer::start("job", |_| {}).await;
+    let res = srv
+        .post_json(
+            "/v1/jobs",
+            json!({ "scene": small_scene(), "frames": 12, "every": 3, "outputs": ["glb"] }),
+        )
+        .await;
+    assert_eq!(res.status(), 202);
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = res.json().await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    assert_eq!(location, format!("/v1/jobs/{id}"));
+    assert_eq!(job["frames_total"], 12);
+
+    let seen = wait_for(&srv, &id, |r| {
+        r["state"] != "queued" && r["state"] != "running"
+    })
+    .await;
+    let last = seen.last().unwrap();
+    assert_eq!(last["state"], "done", "{last}");
+    let done: Vec<u64> = seen
+        .iter()
+        .map(|r| r["frames_done"].as_u64().unwrap())
+        .collect();
+    assert!(
+        done.windows(2).all(|w| w[0] <= w[1]),
+        "progress only grows: {done:?}"
+    );
+    assert_eq!(last["frames_done"], 12);
+    let files: Vec<String> = last["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap().into())
+        .collect();
+    assert_eq!(
+        files,
+        [
+            "frame_000003.glb",
+            "frame_000006.glb",
+            "frame_000009.glb",
+            "frame_000012.glb"
+        ]
+    );
+
+    // One file, then the archive with every file and the record.
+    let glb = srv.get(&format!("{location}/files/frame_000006.glb")).await;
+    assert_eq!(glb.headers()["content-type"], "model/gltf-binary");
+    let glb = glb.bytes().await.unwrap();
+    gltf::Gltf::from_slice(&glb).expect("job frame parses");
+    let tar_bytes = srv
+        .get(&format!("{location}/archive.tar"))
+        .await
+        .bytes()
+        .await
+        .unwrap();
+    let mut archive = tar::Archive::new(&tar_bytes[..]);
+    let mut names = Vec::new();
+    for entry in archive.entries().unwrap() {
+        let mut entry = entry.unwrap();
+        let name = entry.path().unwrap().to_string_lossy().to_string();
+        if name == "frame_000006.glb" {
+            let mut inside = Vec::new();
+            std::io::Read::read_to_end(&mut entry, &mut inside).unwrap();
+            assert_eq!(inside, glb.as_ref());
+        }
+        names.push(name);
+    }
+    assert_eq!(names.len(), files.len() + 1);
+    assert!(names.contains(&"job.json".to_string()));
+    // Files not listed are not served, whatever the name.
+    for bad in ["job.json", "..%2Fjob.json", "frame_000004.glb"] {
+        assert_eq!(
+            error_of(srv.get(&format!("{location}/files/{bad}")).await, 404)
+                .await
+                .0,
+            "not_found"
+        );
+    }
+    // Removing a finished job removes its files.
+    assert_eq!(
+        srv.client
+            .delete(srv.url(&location))
+            .send()
+            .await
+            .unwrap()
+            .status(),
+        204
+    );
+    assert_eq!(error_of(srv.get(&location).await, 404).await.0, "not_found");
+    assert!(!srv.data_dir.join("jobs").join(&id).exists());
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_jobs_are_refused_with_the_field_named() {
+    let srv = TestServer::start("job-bad", |_| {}).await;
+    for (body, field) in [
+        (json!({ "scene": small_scene(), "frames": 0 }), "frames"),
+        (
+            json!({ "scene": small_scene(), "frames": 5, "every": 9 }),
+            "every",
+        ),
+        (
+            json!({ "scene": small_scene(), "frames": 5, "outputs": [] }),
+            "outputs",
+        ),
+        (
+            json!({ "scene": small_scene(), "frames": 5, "outputs": ["gif"] }),
+            "outputs[0]",
+        ),
+        (
+            json!({ "scene": small_scene(), "frames": 5, "surface": { "iso_level": 3 } }),
+            "surface.iso_level",
+        ),
+        (json!({ "frames": 5 }), "preset"),
+        (
+            json!({ "preset": "drop", "frames": 5, "extra": true }),
+            "extra",
+        ),
+    ] {
+        let (code, f, _) = error_of(srv.post_json("/v1/jobs", body.clone()).await, 422).await;
+        assert_eq!(
+            (code.as_str(), f.as_deref()),
+            ("invalid_field", Some(field)),
+            "{body}"
+        );
+    }
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cancel_and_restart_keep_what_was_finished() {
+    let dir = common::data_dir("restart");
+    let srv = TestServer::start_in(dir.clone(), |_| {}).await;
+    let finished: Value = srv
+        .post_json("/v1/jobs", json!({ "scene": small_scene(), "frames": 2 }))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let finished = finished["id"].as_str().unwrap().to_string();
+    wait_for(&srv, &finished, |r| r["state"] == "done").await;
+
+    // A long job, cancelled once it has written a frame.
+    let long = json!({ "preset": "drop", "frames": 2000 });
+    let cancelled: Value = srv
+        .post_json("/v1/jobs", long.clone())
+        .await
+        .json()
+        .await
+        .unwrap();
+    let cancelled = cancelled["id"].as_str().unwrap().to_string();
+    wait_for(&srv, &cancelled, |r| r["frames_done"].as_u64() >= Some(1)).await;
+    let res = srv
+        .client
+        .delete(srv.url(&format!("/v1/jobs/{cancelled}")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(res.status(), 200);
+    let r: Value = res.json().await.unwrap();
+    assert_eq!(r["state"], "cancelled");
+
+    // Another long job, running when the server stops.
+    let running: Value = srv.post_json("/v1/jobs", long).await.json().await.unwrap();
+    let running = running["id"].as_str().unwrap().to_string();
+    let seen = wait_for(&srv, &running, |r| r["frames_done"].as_u64() >= Some(1)).await;
+    let written = seen.last().unwrap()["files"][0]
+        .as_str()
+        .unwrap()
+        .to_string();
+    srv.stop().await;
+
+    let srv = TestServer::start_in(dir, |_| {}).await;
+    let list: Value = srv.get("/v1/jobs").await.json().await.unwrap();
+    let state = |id: &str| {
+        list["jobs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|j| j["id"] == id)
+            .map(|j| j["state"].clone())
+    };
+    assert_eq!(state(&finished), Some(json!("done")));
+    assert_eq!(state(&cancelled), Some(json!("cancelled")));
+    assert_eq!(state(&running), Some(json!("interrupted")));
+    // The finished job's archive and the interrupted job's finished frame still download.
+    let res = srv.get(&format!("/v1/jobs/{finished}/archive.tar")).await;
+    assert_eq!(res.status(), 200);
+    let res = srv
+        .get(&format!("/v1/jobs/{running}/files/{written}"))
+        .await;
+    assert_eq!(res.status(), 200);
+    gltf::Gltf::from_slice(&res.bytes().await.unwrap()).expect("the frame survived the restart");
+    let (code, _, _) = error_of(
+        srv.get(&format!("/v1/jobs/{running}/archive.tar")).await,
+        409,
+    )
+    .await;
+    assert_eq!(code, "conflict");
+    srv.stop().await;
+}
