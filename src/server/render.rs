@@ -45,13 +45,11 @@ impl FrameQuery {
                 format!("{w}×{h} = {pixels} pixels is more than the limit of {max_pixels}"),
             ));
         }
-        if let Some(c) = &self.camera {
-            if !CAMERAS.contains(&c.as_str()) {
-                return Err(ApiError::field(
-                    "camera",
-                    format!("unknown camera `{c}`; known: {}", CAMERAS.join(", ")),
-                ));
-            }
+        if let Some(c) = self.camera.as_deref().filter(|c| !CAMERAS.contains(c)) {
+            return Err(ApiError::field(
+                "camera",
+                format!("unknown camera `{c}`; known: {}", CAMERAS.join(", ")),
+            ));
         }
         Ok((w, h))
     }

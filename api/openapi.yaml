@@ -1,0 +1,682 @@
+openapi: 3.1.0
+info:
+  title: toonwater
+  version: 0.1.0
+  summary: SPH water simulation sessions, marching-cubes meshes and cartoon frames.
+  description: |
+    Sessions own fixed-step SPH simulations. Step them, or run them, and ask for their
+    particles, their surface as binary glTF, or cartoon frames; stream meshes over a
+    WebSocket; run scripted jobs that write frames into the server's data directory.
+
+    Units are SI and z is up (glTF output is y-up). Every error is
+    `{"error": {"code", "message", "field"?, "limit"?}}`: `field` names the offending body
+    field (JSON path) or query parameter, `limit` the configured limit that was passed.
+    Limits are server flags (`toonwater serve --help`); defaults: 32 sessions, 200,000
+    particles per session, 1,000,000 in total, 16 M neighbour-grid cells, 4,194,304 image
+    pixels, 1,000 frames per step, 2,000 frames per job, 8 active jobs, 64 streams, 1 MiB
+    bodies, 60 s per request.
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /healthz:
+    get:
+      operationId: healthz
+      summary: Liveness.
+      responses:
+        "200":
+          description: The server is up.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status]
+                properties:
+                  status: { type: string, const: ok }
+  /metrics:
+    get:
+      operationId: metrics
+      summary: Counters and gauges in the Prometheus text format.
+      responses:
+        "200":
+          description: Prometheus text exposition (version 0.0.4).
+          content:
+            text/plain:
+              schema: { type: string }
+  /v1/presets:
+    get:
+      operationId: listPresets
+      summary: The built-in scenes.
+      responses:
+        "200":
+          description: Every preset's name and what it shows.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [presets]
+                properties:
+                  presets:
+                    type: array
+                    items:
+                      type: object
+                      required: [name, summary]
+                      properties:
+                        name: { type: string }
+                        summary: { type: string }
+  /v1/presets/{name}:
+    get:
+      operationId: showPreset
+      summary: A preset's scene JSON, to copy and edit.
+      parameters:
+        - name: name
+          in: path
+          required: true
+          description: Preset name.
+          schema: { type: string }
+      responses:
+        "200":
+          description: The scene.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Scene" }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /v1/sessions:
+    post:
+      operationId: createSession
+      summary: Create a session from a preset (with overrides) or a full scene.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/CreateSession" }
+      responses:
+        "201":
+          description: Created; `Location` is the session's URL.
+          headers:
+            Location:
+              description: Path of the new session.
+              schema: { type: string }
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/SessionStatus" }
+        "400": { $ref: "#/components/responses/InvalidJson" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/Invalid" }
+        "429": { $ref: "#/components/responses/TooMany" }
+    get:
+      operationId: listSessions
+      summary: Every live session's status.
+      responses:
+        "200":
+          description: Statuses, oldest first.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [sessions]
+                properties:
+                  sessions:
+                    type: array
+                    items: { $ref: "#/components/schemas/SessionStatus" }
+  /v1/sessions/{id}:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    get:
+      operationId: showSession
+      summary: Status as of the last completed frame; answers at once while the session computes.
+      responses:
+        "200":
+          description: The status.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/SessionStatus" }
+        "404": { $ref: "#/components/responses/NotFound" }
+    delete:
+      operationId: deleteSession
+      summary: Remove a session; its streams close with 1001.
+      responses:
+        "204": { description: Removed. }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /v1/sessions/{id}/step:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    post:
+      operationId: stepSession
+      summary: Advance a paused session by whole frames; the body is optional (one frame).
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                frames:
+                  type: integer
+                  minimum: 1
+                  default: 1
+                  description: Frames to advance, at most `max_frames_per_step`.
+      responses:
+        "200":
+          description: The status after the last frame.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/SessionStatus" }
+        "400": { $ref: "#/components/responses/InvalidJson" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { $ref: "#/components/responses/Conflict" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "422": { $ref: "#/components/responses/Invalid" }
+  /v1/sessions/{id}/run:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    post:
+      operationId: runSession
+      summary: Step continuously until paused; the body is optional (real time).
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                mode:
+                  type: string
+                  enum: [realtime, fast]
+                  default: realtime
+                  description: "`realtime`: one frame per frame_dt of wall time; `fast`: frames back to back."
+      responses:
+        "200":
+          description: The status, now running.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/SessionStatus" }
+        "400": { $ref: "#/components/responses/InvalidJson" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { $ref: "#/components/responses/Conflict" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "422": { $ref: "#/components/responses/Invalid" }
+  /v1/sessions/{id}/pause:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    post:
+      operationId: pauseSession
+      summary: Stop running after the current frame (a body, if any, is ignored).
+      responses:
+        "200":
+          description: The status, paused.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/SessionStatus" }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /v1/sessions/{id}/particles:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    get:
+      operationId: sessionParticles
+      summary: The current frame's particles, as JSON or (with `Accept application/octet-stream`) binary.
+      parameters:
+        - name: Accept
+          in: header
+          required: false
+          description: "`application/octet-stream` for the binary layout; JSON otherwise."
+          schema: { type: string }
+      responses:
+        "200":
+          description: |
+            JSON: one array per attribute. Binary, little-endian: a 16-byte header — magic
+            `TWP1` (4 bytes), particle count (u32), frame (u64) — then one 32-byte record per
+            particle: position x, y, z (f32, m), velocity x, y, z (f32, m/s), density (f32,
+            kg/m³), id (u32). z is up.
+          headers:
+            X-Frame:
+              description: Frame the particles are of.
+              schema: { type: integer }
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Particles" }
+            application/octet-stream:
+              schema: { type: string, contentMediaType: application/octet-stream }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "406": { $ref: "#/components/responses/NotAcceptable" }
+  /v1/sessions/{id}/mesh.glb:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    get:
+      operationId: sessionMesh
+      summary: The current frame's marching-cubes surface as binary glTF (y-up, metres), cached per frame and parameters.
+      parameters:
+        - $ref: "#/components/parameters/CellSize"
+        - $ref: "#/components/parameters/KernelRadius"
+        - $ref: "#/components/parameters/IsoLevel"
+        - $ref: "#/components/parameters/SmoothingIterations"
+        - $ref: "#/components/parameters/MinParticleField"
+        - $ref: "#/components/parameters/Speed"
+      responses:
+        "200":
+          description: A glTF 2.0 binary with one triangle mesh (positions, normals, and `_SPEED` per vertex unless `speed=false`).
+          headers:
+            X-Frame:
+              description: Frame the mesh is of.
+              schema: { type: integer }
+          content:
+            model/gltf-binary:
+              schema: { type: string, contentMediaType: model/gltf-binary }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "422": { $ref: "#/components/responses/Invalid" }
+  /v1/sessions/{id}/frame.png:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    get:
+      operationId: sessionFrame
+      summary: The current frame drawn as cartoon water.
+      parameters:
+        - $ref: "#/components/parameters/Width"
+        - $ref: "#/components/parameters/Height"
+        - $ref: "#/components/parameters/Camera"
+        - $ref: "#/components/parameters/Style"
+      responses:
+        "200":
+          description: An RGB PNG.
+          content:
+            image/png:
+              schema: { type: string, contentMediaType: image/png }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "422": { $ref: "#/components/responses/Invalid" }
+        "501": { $ref: "#/components/responses/NotImplemented" }
+  /v1/sessions/{id}/stream:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    get:
+      operationId: sessionStream
+      summary: WebSocket of meshes, particles or frames as the session runs.
+      description: |
+        Upgrade with the usual WebSocket handshake. The client gets the current frame at
+        once, then a message whenever the session is `every` frames past the last one sent.
+        A slow client skips frames: nothing is queued. Every message is binary: a 32-byte
+        little-endian header — magic `TWS1` (4 bytes), kind (u8: 1 particles, 2 mesh,
+        3 frame), 3 reserved bytes, frame (u64), simulated time (f64, s), payload length
+        (u32), 4 reserved bytes — then the payload: the binary particle layout of
+        `/particles`, a `.glb`, or a PNG. The server closes with 1001 when the session is
+        deleted or the server stops, 1011 if the output cannot be made, and answers a
+        client's close with 1000.
+      parameters:
+        - name: kind
+          in: query
+          required: false
+          description: What to stream (`frame` answers 501 in this build).
+          schema: { type: string, enum: [mesh, particles, frame], default: mesh }
+        - name: every
+          in: query
+          required: false
+          description: At most one message per this many frames.
+          schema: { type: integer, minimum: 1, maximum: 1000, default: 1 }
+        - $ref: "#/components/parameters/CellSize"
+        - $ref: "#/components/parameters/KernelRadius"
+        - $ref: "#/components/parameters/IsoLevel"
+        - $ref: "#/components/parameters/SmoothingIterations"
+        - $ref: "#/components/parameters/MinParticleField"
+        - $ref: "#/components/parameters/Speed"
+      responses:
+        "101": { description: Switching to the WebSocket protocol. }
+        "400":
+          description: Not a WebSocket upgrade request.
+        "404": { $ref: "#/components/responses/NotFound" }
+        "422": { $ref: "#/components/responses/Invalid" }
+        "426":
+          description: The request did not ask to upgrade.
+        "429": { $ref: "#/components/responses/TooMany" }
+        "501": { $ref: "#/components/responses/NotImplemented" }
+  /v1/jobs:
+    post:
+      operationId: createJob
+      summary: Queue a scripted job that simulates a scene and writes its frames.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/JobSpec" }
+      responses:
+        "202":
+          description: Accepted; `Location` is the job's URL.
+          headers:
+            Location:
+              description: Path of the new job.
+              schema: { type: string }
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "400": { $ref: "#/components/responses/InvalidJson" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/Invalid" }
+        "429": { $ref: "#/components/responses/TooMany" }
+        "501": { $ref: "#/components/responses/NotImplemented" }
+    get:
+      operationId: listJobs
+      summary: Every job, finished ones from earlier runs of the server included.
+      responses:
+        "200":
+          description: Jobs, oldest first.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [jobs]
+                properties:
+                  jobs:
+                    type: array
+                    items: { $ref: "#/components/schemas/Job" }
+  /v1/jobs/{id}:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      operationId: showJob
+      summary: State and progress.
+      responses:
+        "200":
+          description: The job.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "404": { $ref: "#/components/responses/NotFound" }
+    delete:
+      operationId: deleteJob
+      summary: Cancel an active job, or remove a finished one with its files.
+      responses:
+        "200":
+          description: Cancelled; it stops after its current frame and keeps what it wrote.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "204": { description: Removed with its files. }
+        "404": { $ref: "#/components/responses/NotFound" }
+  /v1/jobs/{id}/archive.tar:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      operationId: jobArchive
+      summary: Every file the job wrote and its `job.json`, as one tar, once it is done.
+      responses:
+        "200":
+          description: A POSIX tar archive.
+          content:
+            application/x-tar:
+              schema: { type: string, contentMediaType: application/x-tar }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { $ref: "#/components/responses/Conflict" }
+  /v1/jobs/{id}/files/{name}:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - name: name
+        in: path
+        required: true
+        description: A name from the job's `files`, e.g. `frame_000010.glb`.
+        schema: { type: string }
+    get:
+      operationId: jobFile
+      summary: One written frame file.
+      responses:
+        "200":
+          description: The file.
+          content:
+            model/gltf-binary:
+              schema: { type: string, contentMediaType: model/gltf-binary }
+            image/png:
+              schema: { type: string, contentMediaType: image/png }
+        "404": { $ref: "#/components/responses/NotFound" }
+components:
+  parameters:
+    SessionId:
+      name: id
+      in: path
+      required: true
+      description: Session id, e.g. `s1`.
+      schema: { type: string }
+    JobId:
+      name: id
+      in: path
+      required: true
+      description: Job id.
+      schema: { type: string }
+    CellSize:
+      name: cell_size
+      in: query
+      required: false
+      description: Marching-cubes cell size, metres (default half the particle spacing).
+      schema: { type: number, exclusiveMinimum: 0 }
+    KernelRadius:
+      name: kernel_radius
+      in: query
+      required: false
+      description: Colour-field kernel radius, metres, 1 to 16 cell sizes (default twice the particle spacing).
+      schema: { type: number, exclusiveMinimum: 0 }
+    IsoLevel:
+      name: iso_level
+      in: query
+      required: false
+      description: Iso-level of the colour field, strictly between 0 and 1 (default 0.5).
+      schema: { type: number, exclusiveMinimum: 0, exclusiveMaximum: 1 }
+    SmoothingIterations:
+      name: smoothing_iterations
+      in: query
+      required: false
+      description: Taubin smoothing iterations (default 2).
+      schema: { type: integer, minimum: 0, maximum: 100 }
+    MinParticleField:
+      name: min_particle_field
+      in: query
+      required: false
+      description: Spray floor, 0 (off, default) or between iso_level and 1.
+      schema: { type: number, minimum: 0, exclusiveMaximum: 1 }
+    Speed:
+      name: speed
+      in: query
+      required: false
+      description: Include the per-vertex `_SPEED` attribute (default true).
+      schema: { type: boolean }
+    Width:
+      name: width
+      in: query
+      required: false
+      description: Image width, pixels (default 640); width × height at most `max_image_pixels`.
+      schema: { type: integer, minimum: 1 }
+    Height:
+      name: height
+      in: query
+      required: false
+      description: Image height, pixels (default 360).
+      schema: { type: integer, minimum: 1 }
+    Camera:
+      name: camera
+      in: query
+      required: false
+      description: Named camera.
+      schema: { type: string, enum: [front, three_quarter, top] }
+    Style:
+      name: style
+      in: query
+      required: false
+      description: Style name.
+      schema: { type: string }
+  responses:
+    InvalidJson:
+      description: The body is not JSON (`invalid_json`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    Invalid:
+      description: A field or parameter is unknown, of the wrong type or out of range (`invalid_field`, with `field`), a limit was passed (`limit_exceeded`, with `limit`), or the output cannot be made from this state (`unprocessable`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    NotFound:
+      description: No such session, job, file, preset or route (`not_found`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    Conflict:
+      description: The resource's state does not allow it (`conflict`, or `simulation_failed` when the simulation blew up).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    TooLarge:
+      description: The body is larger than `max_body_bytes` (`limit_exceeded`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    UnsupportedMediaType:
+      description: The body is not declared `application/json` (`unsupported_media_type`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    NotAcceptable:
+      description: The `Accept` header allows neither JSON nor octet-stream (`not_acceptable`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    TooMany:
+      description: A server-wide limit is reached (`limit_exceeded`, e.g. `max_sessions`, `max_total_particles`, `max_active_jobs`, `max_streams`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    NotImplemented:
+      description: Cartoon frames are not in this build (`not_implemented`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error:
+          type: object
+          required: [code, message]
+          properties:
+            code:
+              type: string
+              description: Machine-readable code.
+              enum: [invalid_json, invalid_field, limit_exceeded, not_found, conflict, simulation_failed, unprocessable, unsupported_media_type, not_acceptable, method_not_allowed, bad_request, not_implemented, internal]
+            message: { type: string, description: What went wrong, for people. }
+            field: { type: string, description: The offending field's JSON path or query parameter. }
+            limit: { type: string, description: The limit passed (its flag name with `_`). }
+    Scene:
+      type: object
+      description: A scene as `toonwater presets NAME` prints it; unknown fields are refused. See the README's scene section for every field.
+      required: [domain]
+      properties:
+        name: { type: [string, "null"] }
+        gravity: { type: array, items: { type: number }, minItems: 3, maxItems: 3 }
+        domain: { type: object }
+        fluid: { type: object }
+        solver: { type: object }
+        blocks: { type: array, items: { type: object } }
+        spheres: { type: array, items: { type: object } }
+        emitters: { type: array, items: { type: object } }
+        obstacles: { type: array, items: { type: object } }
+        seed: { type: integer }
+        jitter: { type: number }
+    CreateSession:
+      type: object
+      additionalProperties: false
+      description: Exactly one of `preset` and `scene`.
+      properties:
+        preset:
+          type: string
+          description: A preset name, or `scaled_dam_break:N` for the benchmark dam break of about N particles (100 ≤ N ≤ 10⁷).
+        scene: { $ref: "#/components/schemas/Scene" }
+        overrides:
+          type: object
+          description: Merged into the preset or scene key by key (objects merge; arrays and values replace).
+    SessionStatus:
+      type: object
+      required: [id, frame, time, frame_dt, particles, max_particles, particle_spacing, substeps, capped, health, heap_bytes, created_unix_s]
+      properties:
+        id: { type: string }
+        scene: { type: [string, "null"], description: Scene name. }
+        frame: { type: integer, description: Frames stepped. }
+        time: { type: number, description: Simulated time, s. }
+        frame_dt: { type: number, description: Frame length, s. }
+        particles: { type: integer, description: Particles alive. }
+        max_particles: { type: integer, description: Most particles the scene can hold (counted against the limits). }
+        particle_spacing: { type: number, description: Rest spacing, m. }
+        running: { type: [string, "null"], enum: [realtime, fast, null], description: Run mode, null when paused. }
+        substeps: { type: integer, description: Substeps of the last frame. }
+        capped: { type: boolean, description: The last frame hit solver.max_substeps. }
+        health:
+          type: object
+          description: Health after the last frame.
+          properties:
+            particles: { type: integer }
+            max_speed: { type: number, description: m/s }
+            mean_density_deviation: { type: number }
+            max_density_deviation: { type: number }
+            mean_neighbours: { type: number }
+            escaped: { type: integer }
+            kinetic_energy: { type: number, description: J }
+        failure: { type: [string, "null"], description: Why the simulation stopped, if it blew up. }
+        heap_bytes: { type: integer, description: Heap bytes of the simulation state. }
+        created_unix_s: { type: integer }
+    Particles:
+      type: object
+      required: [frame, time, count, position, velocity, density, id]
+      properties:
+        frame: { type: integer }
+        time: { type: number, description: s }
+        count: { type: integer }
+        position: { type: array, items: { type: array, items: { type: number }, minItems: 3, maxItems: 3 }, description: m, z up }
+        velocity: { type: array, items: { type: array, items: { type: number }, minItems: 3, maxItems: 3 }, description: m/s }
+        density: { type: array, items: { type: number }, description: kg/m³ }
+        id: { type: array, items: { type: integer }, description: Stable particle ids. }
+    Surface:
+      type: object
+      additionalProperties: false
+      description: Surface parameters, as the `mesh.glb` query.
+      properties:
+        cell_size: { type: [number, "null"] }
+        kernel_radius: { type: [number, "null"] }
+        iso_level: { type: [number, "null"] }
+        smoothing_iterations: { type: [integer, "null"] }
+        min_particle_field: { type: [number, "null"] }
+        speed: { type: [boolean, "null"] }
+    JobSpec:
+      type: object
+      additionalProperties: false
+      required: [frames]
+      description: Exactly one of `preset` and `scene`.
+      properties:
+        preset: { type: string }
+        scene: { $ref: "#/components/schemas/Scene" }
+        overrides: { type: object }
+        frames: { type: integer, minimum: 1, description: Frames to simulate, at most `max_frames_per_job`. }
+        every: { type: integer, minimum: 1, default: 1, description: Write outputs every this many frames (frames every, 2·every, …). }
+        outputs:
+          type: array
+          items: { type: string, enum: [glb, png] }
+          default: [glb]
+          description: What to write per output frame (`png` answers 501 in this build).
+        surface: { $ref: "#/components/schemas/Surface" }
+        camera: { type: string, enum: [front, three_quarter, top] }
+        style: { type: string }
+        width: { type: integer, minimum: 1 }
+        height: { type: integer, minimum: 1 }
+    Job:
+      type: object
+      required: [id, state, frames_done, frames_total, files, archive, created_unix_s, spec]
+      properties:
+        id: { type: string }
+        state:
+          type: string
+          enum: [queued, running, done, failed, cancelled, interrupted]
+          description: "`interrupted`: the server stopped while it was queued or running; its finished files remain."
+        frames_done: { type: integer, description: Frames simulated so far. }
+        frames_total: { type: integer }
+        eta_s: { type: [number, "null"], description: Estimated seconds left while running. }
+        files: { type: array, items: { type: string }, description: Files written, in frame order. }
+        archive: { type: boolean, description: Whether archive.tar can be downloaded. }
+        error: { type: [string, "null"] }
+        created_unix_s: { type: integer }
+        spec: { $ref: "#/components/schemas/JobSpec" }
