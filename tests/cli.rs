@@ -1,4 +1,4 @@
-//! The `toonwater` binary: simulate, presets, and the not-yet-built serve.
+//! The `toonwater` binary: simulate, presets, mesh, and serve (start, answer, stop on SIGTERM).
 
 use std::process::Command;
 
@@ -96,11 +96,36 @@ fn presets_list_and_print_json_that_parses_back() {
     }
 }
 
+#[cfg(unix)]
 #[test]
-fn serve_says_it_is_not_built_yet_and_fails() {
-    let (ok, _, stderr) = toonwater(&["serve"]);
-    assert!(!ok);
-    assert!(stderr.contains("not built yet"), "{stderr}");
+fn serve_answers_and_stops_gracefully_on_sigterm() {
+    use std::io::{BufRead, BufReader, Read, Write};
+    let dir = temp_dir("serve");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_toonwater"))
+        .args(["serve", "--addr", "127.0.0.1:0"])
+        .env("TOONWATER_DATA_DIR", dir.join("data"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("binary runs");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line.trim().rsplit("http://").next().unwrap().to_string();
+    let mut conn = std::net::TcpStream::connect(&addr).expect("the server listens");
+    conn.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        .unwrap();
+    let mut reply = String::new();
+    conn.read_to_string(&mut reply).unwrap();
+    assert!(reply.starts_with("HTTP/1.1 200"), "{reply}");
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert!(status.success(), "exits 0 after SIGTERM: {status}");
 }
 
 #[test]
