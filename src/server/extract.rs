@@ -130,11 +130,9 @@ pub async fn json_errors(response: Response) -> Response {
         },
     };
     let mut out = error.into_response();
-    // Keep headers such as `Allow` on a 405.
-    for (name, value) in response.headers() {
-        if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
-            out.headers_mut().insert(name.clone(), value.clone());
-        }
+    // Keep `Allow` on a 405; the rest (content encoding, length) was about the old body.
+    if let Some(allow) = response.headers().get(header::ALLOW) {
+        out.headers_mut().insert(header::ALLOW, allow.clone());
     }
     out
 }

@@ -297,16 +297,6 @@ impl Jobs {
         if spec.outputs.is_empty() {
             return Err(ApiError::field("outputs", "must name at least one output"));
         }
-        if spec.outputs.contains(&JobOutput::Png) {
-            super::render::FrameQuery {
-                width: spec.width,
-                height: spec.height,
-                camera: spec.camera.clone(),
-                style: spec.style.clone(),
-            }
-            .check(limits.max_image_pixels)?;
-            return Err(super::render::not_implemented());
-        }
         let (scene, prefix) = resolve_scene(
             spec.preset.as_deref(),
             spec.scene.as_ref(),
@@ -329,6 +319,18 @@ impl Jobs {
                 }
                 other => other,
             })?;
+        if spec.outputs.contains(&JobOutput::Png) {
+            super::render::FrameQuery {
+                width: spec.width,
+                height: spec.height,
+                camera: spec.camera.clone(),
+                style: spec.style.clone(),
+            }
+            .check(limits.max_image_pixels)?;
+        }
+        if spec.outputs.contains(&JobOutput::Png) {
+            return Err(super::render::not_implemented());
+        }
         let mut map = lock(&self.map);
         let active = map.values().filter(|j| j.record().state.active()).count();
         if active >= limits.max_active_jobs {
