@@ -75,10 +75,7 @@ mod tests {
         Arc::new(Snapshot {
             frame,
             time: 0.0,
-            position: vec![],
-            velocity: vec![],
-            density: vec![],
-            id: vec![],
+            particles: Default::default(),
         })
     }
 

@@ -95,9 +95,9 @@ pub async fn mesh_glb(
             if let Some(hit) = lock(&s.cache).output(snap.frame, &key) {
                 return Ok((snap.frame, hit));
             }
-            let velocities = speed.then_some(snap.velocity.as_slice());
-            let mesh =
-                extract(&snap.position, velocities, &params).map_err(ApiError::from_surface)?;
+            let velocities = speed.then_some(snap.particles.velocity.as_slice());
+            let mesh = extract(&snap.particles.position, velocities, &params)
+                .map_err(ApiError::from_surface)?;
             let glb = encode_glb(&mesh).map_err(|e| ApiError::Unprocessable(e.to_string()))?;
             let glb = Arc::new(glb);
             lock(&s.cache).put_output(snap.frame, key, glb.clone());
@@ -123,19 +123,20 @@ pub async fn snapshot(
 /// 32-byte record per particle (position xyz m, velocity xyz m/s, density kg/m³ as f32,
 /// id u32), all little-endian, z up.
 pub fn particles_binary(s: &Snapshot) -> Vec<u8> {
-    let n = s.position.len();
+    let p = &s.particles;
+    let n = p.len();
     let mut out = Vec::with_capacity(PARTICLES_HEADER_BYTES + n * PARTICLE_RECORD_BYTES);
     out.extend_from_slice(PARTICLES_MAGIC);
     out.extend_from_slice(&(n as u32).to_le_bytes());
     out.extend_from_slice(&s.frame.to_le_bytes());
     for i in 0..n {
-        for v in [s.position[i], s.velocity[i]] {
+        for v in [p.position[i], p.velocity[i]] {
             for c in v.to_array() {
                 out.extend_from_slice(&c.to_le_bytes());
             }
         }
-        out.extend_from_slice(&s.density[i].to_le_bytes());
-        out.extend_from_slice(&s.id[i].to_le_bytes());
+        out.extend_from_slice(&p.density[i].to_le_bytes());
+        out.extend_from_slice(&p.id[i].to_le_bytes());
     }
     out
 }
@@ -165,11 +166,11 @@ impl<'a> ParticlesJson<'a> {
         Self {
             frame: s.frame,
             time: s.time,
-            count: s.position.len(),
-            position: s.position.iter().map(|v| v.to_array()).collect(),
-            velocity: s.velocity.iter().map(|v| v.to_array()).collect(),
-            density: &s.density,
-            id: &s.id,
+            count: s.particles.len(),
+            position: s.particles.position.iter().map(|v| v.to_array()).collect(),
+            velocity: s.particles.velocity.iter().map(|v| v.to_array()).collect(),
+            density: &s.particles.density,
+            id: &s.particles.id,
         }
     }
 }

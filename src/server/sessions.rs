@@ -16,8 +16,9 @@ use tokio::sync::watch;
 use super::cache::FrameCache;
 use super::config::ServerLimits;
 use super::error::ApiError;
+use crate::engine::scene::FluidParams;
 use crate::engine::scene::{Limits, Scene, validate};
-use crate::engine::sim::{FrameReport, Health, Simulation};
+use crate::engine::sim::{FrameReport, Health, Particles, Simulation};
 
 /// How a running session paces itself.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -72,14 +73,8 @@ pub struct Snapshot {
     pub frame: u64,
     /// Simulated time, seconds.
     pub time: f64,
-    /// Positions, metres, z up.
-    pub position: Vec<Vec3>,
-    /// Velocities, m/s.
-    pub velocity: Vec<Vec3>,
-    /// Densities, kg/m³.
-    pub density: Vec<f32>,
-    /// Stable particle ids.
-    pub id: Vec<u32>,
+    /// The particles, copied.
+    pub particles: Particles,
 }
 
 /// One simulation session.
@@ -88,6 +83,8 @@ pub struct Session {
     pub id: String,
     /// The scene the session was built from.
     pub scene: Scene,
+    /// Its resolved fluid parameters.
+    pub fluid: FluidParams,
     sim: Mutex<Simulation>,
     status: Mutex<SessionStatus>,
     /// Outputs derived from the current frame.
@@ -157,10 +154,7 @@ impl Session {
         let snap = Arc::new(Snapshot {
             frame: sim.frame(),
             time: sim.time(),
-            position: p.position.clone(),
-            velocity: p.velocity.clone(),
-            density: p.density.clone(),
-            id: p.id.clone(),
+            particles: p.clone(),
         });
         drop(sim);
         lock(&self.cache).put_snapshot(snap.clone());
@@ -258,6 +252,7 @@ impl Sessions {
         let session = Arc::new(Session {
             id: id.clone(),
             scene,
+            fluid: *sim.fluid(),
             frames: watch::Sender::new(sim.frame()),
             sim: Mutex::new(sim),
             status: Mutex::new(status),
