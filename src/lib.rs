@@ -9,6 +9,8 @@
 //!     exporter and renderer consume.
 //!   - [`engine::surface`]: particles → sparse colour field → marching cubes → closed mesh.
 //!   - [`engine::export`]: meshes as binary glTF (`.glb`), y-up.
+//!   - [`engine::render`]: the deterministic CPU cartoon renderer (toon bands, outlines,
+//!     ripples, crests, foam) and PNG encoding.
 //! - [`server`]: the service. Sessions over HTTP and WebSocket, render jobs in a data
 //!   directory, limits and one JSON error shape, on axum; CPU work on a bounded pool.
 //!
