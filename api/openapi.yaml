@@ -285,7 +285,6 @@ paths:
               schema: { type: string, contentMediaType: image/png }
         "404": { $ref: "#/components/responses/NotFound" }
         "422": { $ref: "#/components/responses/Invalid" }
-        "501": { $ref: "#/components/responses/NotImplemented" }
   /v1/sessions/{id}/stream:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -306,7 +305,7 @@ paths:
         - name: kind
           in: query
           required: false
-          description: What to stream (`frame` answers 501 in this build).
+          description: What to stream.
           schema: { type: string, enum: [mesh, particles, frame], default: mesh }
         - name: every
           in: query
@@ -319,6 +318,10 @@ paths:
         - $ref: "#/components/parameters/SmoothingIterations"
         - $ref: "#/components/parameters/MinParticleField"
         - $ref: "#/components/parameters/Speed"
+        - $ref: "#/components/parameters/Width"
+        - $ref: "#/components/parameters/Height"
+        - $ref: "#/components/parameters/Camera"
+        - $ref: "#/components/parameters/Style"
       responses:
         "101": { description: Switching to the WebSocket protocol. }
         "400":
@@ -328,7 +331,6 @@ paths:
         "426":
           description: The request did not ask to upgrade.
         "429": { $ref: "#/components/responses/TooMany" }
-        "501": { $ref: "#/components/responses/NotImplemented" }
   /v1/jobs:
     post:
       operationId: createJob
@@ -353,7 +355,6 @@ paths:
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/Invalid" }
         "429": { $ref: "#/components/responses/TooMany" }
-        "501": { $ref: "#/components/responses/NotImplemented" }
     get:
       operationId: listJobs
       summary: Every job, finished ones from earlier runs of the server included.
@@ -481,14 +482,14 @@ components:
       name: width
       in: query
       required: false
-      description: Image width, pixels (default 640); width × height at most `max_image_pixels`.
-      schema: { type: integer, minimum: 1 }
+      description: Image width, pixels, 16 to 4096 (default 640); width × height at most `max_image_pixels`.
+      schema: { type: integer, minimum: 16, maximum: 4096 }
     Height:
       name: height
       in: query
       required: false
-      description: Image height, pixels (default 360).
-      schema: { type: integer, minimum: 1 }
+      description: Image height, pixels, 16 to 4096 (default 360).
+      schema: { type: integer, minimum: 16, maximum: 4096 }
     Camera:
       name: camera
       in: query
@@ -499,7 +500,7 @@ components:
       name: style
       in: query
       required: false
-      description: Style name.
+      description: 'Style as JSON text, e.g. `{"outline_px": 2}` URL-encoded: the renderer''s style fields (palette, bands, outlines, ripples, crests, foam); missing ones take the defaults, unknown ones are refused.'
       schema: { type: string }
   responses:
     InvalidJson:
@@ -539,11 +540,6 @@ components:
           schema: { $ref: "#/components/schemas/Error" }
     TooMany:
       description: A server-wide limit is reached (`limit_exceeded`, e.g. `max_sessions`, `max_total_particles`, `max_active_jobs`, `max_streams`).
-      content:
-        application/json:
-          schema: { $ref: "#/components/schemas/Error" }
-    NotImplemented:
-      description: Cartoon frames are not in this build (`not_implemented`).
       content:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
@@ -657,12 +653,12 @@ components:
           type: array
           items: { type: string, enum: [glb, png] }
           default: [glb]
-          description: What to write per output frame (`png` answers 501 in this build).
+          description: What to write per output frame.
         surface: { $ref: "#/components/schemas/Surface" }
         camera: { type: string, enum: [front, three_quarter, top] }
-        style: { type: string }
-        width: { type: integer, minimum: 1 }
-        height: { type: integer, minimum: 1 }
+        style: { type: object, description: "Style for png outputs: the renderer's style fields; missing ones default." }
+        width: { type: integer, minimum: 16, maximum: 4096, description: "Width of png outputs, pixels (default 640)." }
+        height: { type: integer, minimum: 16, maximum: 4096, description: "Height of png outputs, pixels (default 360)." }
     Job:
       type: object
       required: [id, state, frames_done, frames_total, files, archive, created_unix_s, spec]

@@ -92,18 +92,21 @@ async fn session_flow_create_step_particles_mesh_frame_delete() {
         .await;
     assert_eq!(again.bytes().await.unwrap(), glb);
 
-    // Frames: a PNG once the renderer is in, a documented 501 until then.
-    let res = srv
-        .get(&format!("{location}/frame.png?width=64&height=48"))
+    // A cartoon frame decodes at the asked size; the same query again is the same bytes.
+    let url = format!("{location}/frame.png?width=64&height=48&camera=front");
+    let res = srv.get(&url).await;
+    assert_eq!(res.status(), 200);
+    assert_eq!(res.headers()["content-type"], "image/png");
+    let png = res.bytes().await.unwrap();
+    let img = image::load_from_memory(&png).expect("frame.png decodes");
+    assert_eq!((img.width(), img.height()), (64, 48));
+    assert_eq!(srv.get(&url).await.bytes().await.unwrap(), png);
+    let styled = srv
+        .get(&format!(
+            "{location}/frame.png?width=64&height=48&camera=front&style=%7B%7D"
+        ))
         .await;
-    if res.status() == 200 {
-        assert_eq!(res.headers()["content-type"], "image/png");
-        let png = res.bytes().await.unwrap();
-        let img = image::load_from_memory(&png).expect("frame.png decodes");
-        assert_eq!((img.width(), img.height()), (64, 48));
-    } else {
-        assert_eq!(error_of(res, 501).await.0, "not_implemented");
-    }
+    assert_eq!(styled.status(), 200);
 
     let list: Value = srv.get("/v1/sessions").await.json().await.unwrap();
     assert_eq!(list["sessions"].as_array().unwrap().len(), 1);

@@ -231,3 +231,47 @@ async fn cancel_and_restart_keep_what_was_finished() {
     assert_eq!(code, "conflict");
     srv.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_writes_png_frames_beside_meshes() {
+    let srv = TestServer::start("job-png", |_| {}).await;
+    let job: Value = srv
+        .post_json(
+            "/v1/jobs",
+            json!({ "scene": small_scene(), "frames": 4, "every": 2, "outputs": ["glb", "png"],
+                    "camera": "top", "width": 80, "height": 60, "style": {} }),
+        )
+        .await
+        .json()
+        .await
+        .unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    let last = wait_for(&srv, &id, |r| {
+        r["state"] != "queued" && r["state"] != "running"
+    })
+    .await;
+    let last = last.last().unwrap();
+    assert_eq!(last["state"], "done", "{last}");
+    let files: Vec<&str> = last["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        files,
+        [
+            "frame_000002.glb",
+            "frame_000002.png",
+            "frame_000004.glb",
+            "frame_000004.png"
+        ]
+    );
+    let res = srv
+        .get(&format!("/v1/jobs/{id}/files/frame_000004.png"))
+        .await;
+    assert_eq!(res.headers()["content-type"], "image/png");
+    let img = image::load_from_memory(&res.bytes().await.unwrap()).expect("job png decodes");
+    assert_eq!((img.width(), img.height()), (80, 60));
+    srv.stop().await;
+}

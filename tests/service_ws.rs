@@ -119,7 +119,13 @@ async fn particles_stream_every_k_frames_and_client_close() {
 async fn bad_stream_queries_are_refused_before_the_upgrade() {
     let srv = TestServer::start("ws-bad", |l| l.max_streams = 1).await;
     let id = srv.create(json!({ "scene": small_scene() })).await;
-    for query in ["kind=video", "every=0", "cell_size=-1", "bogus=1"] {
+    for query in [
+        "kind=video",
+        "every=0",
+        "cell_size=-1",
+        "bogus=1",
+        "kind=frame&width=1",
+    ] {
         let err = tokio_tungstenite::connect_async(ws_url(
             &srv,
             &format!("/v1/sessions/{id}/stream?{query}"),
@@ -194,5 +200,30 @@ async fn a_client_that_never_reads_neither_slows_the_session_nor_queues() {
         "{sent} messages sent to a reader that reads nothing"
     );
     drop(ws);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn frame_stream_sends_pngs() {
+    let srv = TestServer::start("ws-frames", |_| {}).await;
+    let id = srv.create(json!({ "scene": small_scene() })).await;
+    let url = ws_url(
+        &srv,
+        &format!("/v1/sessions/{id}/stream?kind=frame&width=64&height=48"),
+    );
+    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+    srv.post_json(&format!("/v1/sessions/{id}/run"), json!({ "mode": "fast" }))
+        .await;
+    let mut got = 0;
+    while got < 3 {
+        let Some(Ok(Message::Binary(bytes))) = ws.next().await else {
+            continue;
+        };
+        let (kind, _, payload) = split(&bytes);
+        assert_eq!(kind, 3);
+        let img = image::load_from_memory(payload).expect("stream frame decodes");
+        assert_eq!((img.width(), img.height()), (64, 48));
+        got += 1;
+    }
     srv.stop().await;
 }

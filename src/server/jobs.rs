@@ -21,6 +21,7 @@ use super::AppState;
 use super::config::ServerLimits;
 use super::error::ApiError;
 use super::outputs::MeshQuery;
+use super::render::{FrameParams, FrameQuery, render_png};
 use super::scene_input::resolve_scene;
 use super::sessions::lock;
 use crate::engine::export::encode_glb;
@@ -34,7 +35,7 @@ use crate::engine::surface::extract;
 pub enum JobOutput {
     /// The surface mesh, `frame_NNNNNN.glb`.
     Glb,
-    /// The cartoon frame, `frame_NNNNNN.png` (not in this build yet).
+    /// The cartoon frame, `frame_NNNNNN.png`.
     Png,
 }
 
@@ -65,9 +66,9 @@ pub struct JobSpec {
     /// Named camera for png outputs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub camera: Option<String>,
-    /// Style name for png outputs.
+    /// Style for png outputs (the renderer's `Style` fields; missing ones default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub style: Option<String>,
+    pub style: Option<Value>,
     /// Image width for png outputs, pixels.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub width: Option<u32>,
@@ -109,6 +110,23 @@ impl SurfaceSpec {
 
 fn one() -> u64 {
     1
+}
+
+impl JobSpec {
+    /// The checked frame parameters, when the job writes png frames.
+    fn frame_params(&self, max_pixels: u64) -> Result<Option<FrameParams>, ApiError> {
+        if !self.outputs.contains(&JobOutput::Png) {
+            return Ok(None);
+        }
+        FrameQuery {
+            width: self.width,
+            height: self.height,
+            camera: self.camera.clone(),
+            style: self.style.as_ref().map(Value::to_string),
+        }
+        .check(max_pixels)
+        .map(Some)
+    }
 }
 
 fn glb_only() -> Vec<JobOutput> {
@@ -319,18 +337,7 @@ impl Jobs {
                 }
                 other => other,
             })?;
-        if spec.outputs.contains(&JobOutput::Png) {
-            super::render::FrameQuery {
-                width: spec.width,
-                height: spec.height,
-                camera: spec.camera.clone(),
-                style: spec.style.clone(),
-            }
-            .check(limits.max_image_pixels)?;
-        }
-        if spec.outputs.contains(&JobOutput::Png) {
-            return Err(super::render::not_implemented());
-        }
+        spec.frame_params(limits.max_image_pixels)?;
         let mut map = lock(&self.map);
         let active = map.values().filter(|j| j.record().state.active()).count();
         if active >= limits.max_active_jobs {
@@ -444,6 +451,8 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
         .query()
         .params(sim.fluid().spacing)?;
     let speed = spec.surface.as_ref().and_then(|s| s.speed).unwrap_or(true);
+    let frame_params = spec.frame_params(state.config.limits.max_image_pixels)?;
+    let glb = spec.outputs.contains(&JobOutput::Glb);
     job.update(|r| r.state = JobState::Running)?;
     let started = Instant::now();
     for frame in 1..=spec.frames {
@@ -451,33 +460,44 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             return Ok(false);
         }
         let write = frame % spec.every == 0;
-        let (dir, params) = (job.dir.clone(), params.clone());
-        let (next, file) = state
+        let (dir, params, frame_params) = (job.dir.clone(), params.clone(), frame_params.clone());
+        let (next, files) = state
             .compute
             .run(move || {
                 sim.step_frame()?;
+                let mut files = Vec::new();
                 if !write {
-                    return Ok((sim, None));
+                    return Ok((sim, files));
                 }
                 let p = sim.particles();
                 let velocities = speed.then_some(p.velocity.as_slice());
                 let mesh =
                     extract(&p.position, velocities, &params).map_err(ApiError::from_surface)?;
-                let glb = encode_glb(&mesh).map_err(|e| ApiError::Unprocessable(e.to_string()))?;
-                let name = format!("frame_{frame:06}.glb");
-                write_atomic(&dir.join(&name), &glb)?;
-                Ok((sim, Some(name)))
+                if glb {
+                    let bytes =
+                        encode_glb(&mesh).map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+                    let name = format!("frame_{frame:06}.glb");
+                    write_atomic(&dir.join(&name), &bytes)?;
+                    files.push(name);
+                }
+                if let Some(fp) = &frame_params {
+                    let png = render_png(p, Some(&mesh), sim.scene(), sim.fluid(), fp)?;
+                    let name = format!("frame_{frame:06}.png");
+                    write_atomic(&dir.join(&name), &png)?;
+                    files.push(name);
+                }
+                Ok((sim, files))
             })
             .await?;
         sim = next;
-        if file.is_some() {
+        if !files.is_empty() {
             state.metrics.job_frames.inc();
         }
         let elapsed = started.elapsed().as_secs_f64();
         job.update(|r| {
             if r.state == JobState::Running {
                 r.frames_done = frame;
-                r.files.extend(file);
+                r.files.extend(files.iter().cloned());
                 r.eta_s = Some(elapsed / frame as f64 * (spec.frames - frame) as f64);
             }
         })?;

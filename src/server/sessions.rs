@@ -9,7 +9,6 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::SystemTime;
 
 use axum::http::StatusCode;
-use glam::Vec3;
 use serde::Serialize;
 use tokio::sync::watch;
 

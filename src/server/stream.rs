@@ -23,6 +23,7 @@ use super::AppState;
 use super::error::ApiError;
 use super::extract::ApiQuery;
 use super::outputs::{MeshQuery, mesh_glb, particles_binary, snapshot};
+use super::render::{FrameParams, FrameQuery, frame_png};
 use super::sessions::Session;
 
 /// Magic of every stream message.
@@ -43,7 +44,7 @@ pub enum StreamKind {
     Mesh,
     /// The binary particle layout of `GET …/particles` (header kind 1).
     Particles,
-    /// PNG frames (header kind 3); not in this build yet.
+    /// PNG frames (header kind 3).
     Frame,
 }
 
@@ -77,6 +78,14 @@ pub struct StreamQuery {
     pub min_particle_field: Option<f32>,
     /// As for `mesh.glb`.
     pub speed: Option<bool>,
+    /// As for `frame.png`.
+    pub width: Option<u32>,
+    /// As for `frame.png`.
+    pub height: Option<u32>,
+    /// As for `frame.png`.
+    pub camera: Option<String>,
+    /// As for `frame.png`.
+    pub style: Option<String>,
 }
 
 /// A message header.
@@ -115,9 +124,13 @@ pub async fn upgrade(
         speed: q.speed,
     };
     mesh.params(session.status().particle_spacing)?;
-    if kind == StreamKind::Frame {
-        return Err(super::render::not_implemented());
+    let frame = FrameQuery {
+        width: q.width,
+        height: q.height,
+        camera: q.camera.clone(),
+        style: q.style.clone(),
     }
+    .check(state.config.limits.max_image_pixels)?;
     let permit = state.streams.clone().try_acquire_owned().map_err(|_| {
         ApiError::limit(
             StatusCode::TOO_MANY_REQUESTS,
@@ -133,7 +146,7 @@ pub async fn upgrade(
         .on_upgrade(move |socket| async move {
             let _permit = permit;
             state.metrics.streams_open.add(1);
-            serve(socket, state.clone(), session, kind, every, mesh).await;
+            serve(socket, state.clone(), session, kind, every, (mesh, frame)).await;
             state.metrics.streams_open.sub(1);
         }))
 }
@@ -152,7 +165,7 @@ async fn serve(
     session: Arc<Session>,
     kind: StreamKind,
     every: u64,
-    mesh: MeshQuery,
+    params: (MeshQuery, FrameParams),
 ) {
     let mut frames = session.frames.subscribe();
     let mut closed = session.closed.subscribe();
@@ -161,7 +174,7 @@ async fn serve(
     let end = loop {
         let frame = *frames.borrow_and_update();
         if last_sent.is_none_or(|l| frame >= l + every) {
-            let (sent_frame, message) = match make(&state, &session, kind, &mesh).await {
+            let (sent_frame, message) = match make(&state, &session, kind, &params).await {
                 Ok(m) => m,
                 Err(e) => break End::Error(e.to_string()),
             };
@@ -211,7 +224,7 @@ async fn make(
     state: &AppState,
     session: &Arc<Session>,
     kind: StreamKind,
-    mesh: &MeshQuery,
+    (mesh, frame_params): &(MeshQuery, FrameParams),
 ) -> Result<(u64, Vec<u8>), ApiError> {
     let (frame, time, payload) = match kind {
         StreamKind::Mesh => {
@@ -226,7 +239,11 @@ async fn make(
             let bytes = state.compute.run(move || Ok(particles_binary(&s))).await?;
             (snap.frame, snap.time, bytes)
         }
-        StreamKind::Frame => return Err(super::render::not_implemented()),
+        StreamKind::Frame => {
+            let (frame, png) = frame_png(session, &state.compute, frame_params.clone()).await?;
+            let time = frame as f64 * session.status().frame_dt as f64;
+            (frame, time, png.as_ref().clone())
+        }
     };
     let mut out = Vec::with_capacity(HEADER_BYTES + payload.len());
     out.extend_from_slice(&header(kind.code(), frame, time, payload.len()));

@@ -8,7 +8,7 @@ use crate::server::AppState;
 use crate::server::error::ApiError;
 use crate::server::extract::ApiQuery;
 use crate::server::outputs::{MeshQuery, ParticlesJson, mesh_glb, particles_binary, snapshot};
-use crate::server::render::{FrameQuery, not_implemented};
+use crate::server::render::{FrameQuery, frame_png};
 
 /// Whether the client asked for the binary layout. JSON is the default; an `Accept` that
 /// allows neither is 406.
@@ -108,7 +108,15 @@ pub async fn frame(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<FrameQuery>,
 ) -> Result<Response, ApiError> {
-    let _session = state.sessions.get(&id)?;
-    q.check(state.config.limits.max_image_pixels)?;
-    Err(not_implemented())
+    let session = state.sessions.get(&id)?;
+    let params = q.check(state.config.limits.max_image_pixels)?;
+    let (frame, png) = frame_png(&session, &state.compute, params).await?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, HeaderValue::from_static("image/png")),
+            frame_header(frame),
+        ],
+        png.as_ref().clone(),
+    )
+        .into_response())
 }
