@@ -29,12 +29,14 @@ fn spec_paths() -> BTreeMap<String, BTreeSet<String>> {
             let path = format!("/{p}");
             out.insert(path.clone(), BTreeSet::new());
             current = Some(path);
-        } else if let Some(m) = line.strip_prefix("    ").and_then(|m| m.strip_suffix(':')) {
-            if METHODS.contains(&m) {
-                out.get_mut(current.as_ref().unwrap())
-                    .unwrap()
-                    .insert(m.to_string());
-            }
+        } else if let Some(m) = line
+            .strip_prefix("    ")
+            .and_then(|m| m.strip_suffix(':'))
+            .filter(|m| METHODS.contains(m))
+        {
+            out.get_mut(current.as_ref().unwrap())
+                .unwrap()
+                .insert(m.to_string());
         }
     }
     out
