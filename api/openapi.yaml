@@ -99,6 +99,31 @@ paths:
           content:
             application/json:
               schema: { $ref: "#/components/schemas/SessionStatus" }
+          links:
+            showSession:
+              operationId: showSession
+              parameters: { id: "$response.body#/id" }
+            stepSession:
+              operationId: stepSession
+              parameters: { id: "$response.body#/id" }
+            runSession:
+              operationId: runSession
+              parameters: { id: "$response.body#/id" }
+            pauseSession:
+              operationId: pauseSession
+              parameters: { id: "$response.body#/id" }
+            sessionParticles:
+              operationId: sessionParticles
+              parameters: { id: "$response.body#/id" }
+            sessionMesh:
+              operationId: sessionMesh
+              parameters: { id: "$response.body#/id" }
+            sessionFrame:
+              operationId: sessionFrame
+              parameters: { id: "$response.body#/id" }
+            deleteSession:
+              operationId: deleteSession
+              parameters: { id: "$response.body#/id" }
         "400": { $ref: "#/components/responses/InvalidJson" }
         "413": { $ref: "#/components/responses/TooLarge" }
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
@@ -350,6 +375,16 @@ paths:
           content:
             application/json:
               schema: { $ref: "#/components/schemas/Job" }
+          links:
+            showJob:
+              operationId: showJob
+              parameters: { id: "$response.body#/id" }
+            jobArchive:
+              operationId: jobArchive
+              parameters: { id: "$response.body#/id" }
+            deleteJob:
+              operationId: deleteJob
+              parameters: { id: "$response.body#/id" }
         "400": { $ref: "#/components/responses/InvalidJson" }
         "413": { $ref: "#/components/responses/TooLarge" }
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
