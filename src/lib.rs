@@ -11,8 +11,10 @@
 //!   - [`engine::export`]: meshes as binary glTF (`.glb`), y-up.
 //!   - [`engine::render`]: the deterministic CPU cartoon renderer (toon bands, outlines,
 //!     ripples, crests, foam) and PNG encoding.
-//! - `server` (arrives with the service issue): sessions, REST and WebSocket over axum.
+//! - [`server`]: the service. Sessions over HTTP and WebSocket, render jobs in a data
+//!   directory, limits and one JSON error shape, on axum; CPU work on a bounded pool.
 //!
 //! The binary (`src/main.rs`) is the CLI: `serve` (the default) plus offline subcommands.
 
 pub mod engine;
+pub mod server;
