@@ -10,7 +10,10 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), String> {
+    use std::io::IsTerminal;
     tracing_subscriber::fmt()
+        // Colour codes only for a terminal: logs piped to files and CI stay plain text.
+        .with_ansi(std::io::stderr().is_terminal())
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| "toonwater=info,tower_http=info".into()),
