@@ -58,8 +58,6 @@ impl Grid {
     #[inline]
     pub fn coords(&self, p: Vec3) -> [usize; 3] {
         let q = (p - self.origin) * self.inv_cell;
-        // `as` saturates (NaN → 0), so a wild position still lands in a real cell.
-        let axis = |v: f32, n: usize| (v.floor() as i64).clamp(0, n as i64 - 1) as usize;
         [
             axis(q.x, self.dims[0]),
             axis(q.y, self.dims[1]),
