@@ -18,6 +18,17 @@ info:
 servers:
   - url: http://127.0.0.1:8080
 paths:
+  /:
+    get:
+      operationId: viewer
+      summary: The browser viewer (clients/web/index.html), a self-contained page.
+      responses:
+        "200":
+          description: The viewer page.
+          content:
+            text/html:
+              schema:
+                type: string
   /healthz:
     get:
       operationId: healthz

@@ -6,6 +6,7 @@ mod jobs;
 mod outputs;
 mod presets;
 mod sessions;
+mod web;
 
 use axum::routing::{MethodRouter, get, post};
 
@@ -15,6 +16,7 @@ use super::stream;
 /// Every path and its handlers, in the order of `api/openapi.yaml`.
 pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
     vec![
+        ("/", get(web::index)),
         ("/healthz", get(health::healthz)),
         ("/metrics", get(health::metrics)),
         ("/v1/presets", get(presets::list)),
