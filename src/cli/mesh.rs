@@ -5,7 +5,7 @@ use std::time::Instant;
 use toonwater::engine::export::encode_glb;
 use toonwater::engine::scene::{Limits, Scene};
 use toonwater::engine::sim::Simulation;
-use toonwater::engine::surface::{SurfaceParams, extract};
+use toonwater::engine::surface::{SurfaceOverrides, extract};
 
 /// Arguments of `mesh`.
 #[derive(Debug, clap::Args)]
@@ -44,19 +44,15 @@ pub fn run(args: Args) -> Result<(), String> {
     }
     let sim_s = t0.elapsed().as_secs_f64();
 
-    let mut params = SurfaceParams::for_spacing(sim.fluid().spacing);
-    if let Some(c) = args.cell_size {
-        params.cell_size = c;
+    let params = SurfaceOverrides {
+        cell_size: args.cell_size,
+        iso_level: args.iso_level,
+        smoothing_iterations: args.smooth,
+        min_particle_field: args.spray,
+        ..SurfaceOverrides::default()
     }
-    if let Some(s) = args.smooth {
-        params.smoothing_iterations = s;
-    }
-    if let Some(iso) = args.iso_level {
-        params.iso_level = iso;
-    }
-    if let Some(f) = args.spray {
-        params.min_particle_field = f;
-    }
+    .params(sim.fluid().spacing)
+    .map_err(|e| e.to_string())?;
     let p = sim.particles();
     let velocities = (!args.no_speed).then_some(p.velocity.as_slice());
     let t1 = Instant::now();

@@ -9,7 +9,7 @@ use super::compute::Compute;
 use super::error::ApiError;
 use super::sessions::{Session, Snapshot, lock};
 use crate::engine::export::encode_glb;
-use crate::engine::surface::{SurfaceParams, extract};
+use crate::engine::surface::{SurfaceOverrides, SurfaceParams, extract};
 
 /// Magic of the binary particle layout.
 pub const PARTICLES_MAGIC: &[u8; 4] = b"TWP1";
@@ -40,26 +40,15 @@ pub struct MeshQuery {
 impl MeshQuery {
     /// The engine's parameters for particles `spacing` metres apart, validated.
     pub fn params(&self, spacing: f32) -> Result<SurfaceParams, ApiError> {
-        let mut p = SurfaceParams::for_spacing(spacing);
-        if let Some(c) = self.cell_size {
-            p.cell_size = c;
-            // Keep the kernel at its default reach unless asked, but never below a cell.
-            p.kernel_radius = p.kernel_radius.max(c);
+        SurfaceOverrides {
+            cell_size: self.cell_size,
+            kernel_radius: self.kernel_radius,
+            iso_level: self.iso_level,
+            smoothing_iterations: self.smoothing_iterations,
+            min_particle_field: self.min_particle_field,
         }
-        if let Some(k) = self.kernel_radius {
-            p.kernel_radius = k;
-        }
-        if let Some(i) = self.iso_level {
-            p.iso_level = i;
-        }
-        if let Some(s) = self.smoothing_iterations {
-            p.smoothing_iterations = s;
-        }
-        if let Some(m) = self.min_particle_field {
-            p.min_particle_field = m;
-        }
-        p.validate().map_err(ApiError::from_surface)?;
-        Ok(p)
+        .params(spacing)
+        .map_err(ApiError::from_surface)
     }
 
     fn key(&self, p: &SurfaceParams) -> String {

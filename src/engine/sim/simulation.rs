@@ -312,16 +312,36 @@ impl Simulation {
             dt as f32,
             &mut self.scratch,
         );
-        if let Some(i) = stats.non_finite {
+        self.finish_substep(
+            t,
+            dt,
+            stats.non_finite,
+            "acceleration",
+            stats.max_speed2,
+            stats.max_accel2,
+        )
+    }
+
+    /// The end every solver's substep shares: refuse a non-finite value (`what` names it) or
+    /// a kicked speed past the blow-up bound before anything moves, then drift with the
+    /// kicked velocities in `scratch` and keep the speeds and accelerations for the next
+    /// step's limit.
+    fn finish_substep(
+        &mut self,
+        t: f64,
+        dt: f64,
+        non_finite: Option<usize>,
+        what: &str,
+        max_speed2: f32,
+        max_accel2: f32,
+    ) -> Result<(), SimError> {
+        if let Some(i) = non_finite {
             return Err(self.unstable(
                 t,
-                format!(
-                    "particle {} got a non-finite acceleration",
-                    self.particles.id[i]
-                ),
+                format!("particle {} got a non-finite {what}", self.particles.id[i]),
             ));
         }
-        let kicked_speed = stats.max_speed2.sqrt();
+        let kicked_speed = max_speed2.sqrt();
         if kicked_speed > self.blowup_speed {
             return Err(self.unstable(
                 t,
@@ -331,9 +351,8 @@ impl Simulation {
                 ),
             ));
         }
-        self.last_max_accel = stats.max_accel2.sqrt();
-        let max_speed = self.drift(dt as f32);
-        self.last_max_speed = max_speed;
+        self.last_max_accel = max_accel2.sqrt();
+        self.last_max_speed = self.drift(dt as f32);
         Ok(())
     }
 
@@ -351,28 +370,14 @@ impl Simulation {
             dt as f32,
         );
         self.last_solve = stats;
-        if let Some(i) = stats.non_finite {
-            return Err(self.unstable(
-                t,
-                format!(
-                    "particle {} got a non-finite velocity",
-                    self.particles.id[i]
-                ),
-            ));
-        }
-        let speed = stats.max_speed2.sqrt();
-        if speed > self.blowup_speed {
-            return Err(self.unstable(
-                t,
-                format!(
-                    "speed {speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
-                    self.blowup_speed
-                ),
-            ));
-        }
-        self.last_max_accel = stats.max_accel2.sqrt();
-        self.last_max_speed = self.drift(dt as f32);
-        Ok(())
+        self.finish_substep(
+            t,
+            dt,
+            stats.non_finite,
+            "velocity",
+            stats.max_speed2,
+            stats.max_accel2,
+        )
     }
 
     fn emit(&mut self, t: f64, t_end: f64) {

@@ -42,6 +42,48 @@ use rayon::prelude::*;
 use crate::engine::mesh::Mesh;
 use field::{BlockField, Lattice, Sources};
 
+/// Optional overrides of [`SurfaceParams`], as a CLI or a request gives them; absent ones
+/// keep the defaults for the particle spacing. One place for the rule both front ends need:
+/// a larger `cell_size` drags the default kernel radius up to at least one cell.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SurfaceOverrides {
+    /// Marching-cubes cell size, m.
+    pub cell_size: Option<f32>,
+    /// Field kernel radius, m.
+    pub kernel_radius: Option<f32>,
+    /// Iso-level, dimensionless.
+    pub iso_level: Option<f32>,
+    /// Taubin smoothing iterations.
+    pub smoothing_iterations: Option<u32>,
+    /// Spray floor, dimensionless (0 = off).
+    pub min_particle_field: Option<f32>,
+}
+
+impl SurfaceOverrides {
+    /// The parameters for particles `spacing` metres apart with these overrides, validated.
+    pub fn params(&self, spacing: f32) -> Result<SurfaceParams, SurfaceError> {
+        let mut p = SurfaceParams::for_spacing(spacing);
+        if let Some(c) = self.cell_size {
+            p.cell_size = c;
+            p.kernel_radius = p.kernel_radius.max(c);
+        }
+        if let Some(k) = self.kernel_radius {
+            p.kernel_radius = k;
+        }
+        if let Some(i) = self.iso_level {
+            p.iso_level = i;
+        }
+        if let Some(s) = self.smoothing_iterations {
+            p.smoothing_iterations = s;
+        }
+        if let Some(m) = self.min_particle_field {
+            p.min_particle_field = m;
+        }
+        p.validate()?;
+        Ok(p)
+    }
+}
+
 /// Knobs of the surface extraction. Build with [`SurfaceParams::for_spacing`] and change
 /// what you need; [`SurfaceParams::validate`] says what is out of range.
 #[derive(Clone, Debug, PartialEq)]
