@@ -92,7 +92,7 @@ fn presets_list_and_print_json_that_parses_back() {
         assert!(stdout.contains(name), "{stdout}");
         let (ok, json, _) = toonwater(&["presets", name]);
         assert!(ok);
-        toonwater::engine::scene::Scene::from_json(&json).unwrap();
+        toonwater_engine::scene::Scene::from_json(&json).unwrap();
     }
 }
 

@@ -2,10 +2,10 @@
 //! with marching cubes and write it as binary glTF.
 
 use std::time::Instant;
-use toonwater::engine::export::encode_glb;
-use toonwater::engine::scene::{Limits, Scene};
-use toonwater::engine::sim::Simulation;
-use toonwater::engine::surface::{SurfaceOverrides, extract};
+use toonwater_engine::export::encode_glb;
+use toonwater_engine::scene::{Limits, Scene};
+use toonwater_engine::sim::Simulation;
+use toonwater_engine::surface::{SurfaceOverrides, extract};
 
 /// Arguments of `mesh`.
 #[derive(Debug, clap::Args)]

@@ -1,6 +1,6 @@
 //! `toonwater presets [NAME]`: list the built-in scenes or print one.
 
-use toonwater::engine::scene::PRESETS;
+use toonwater_engine::scene::PRESETS;
 
 /// Arguments of `presets`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +24,7 @@ pub fn run(args: Args) -> Result<(), String> {
             }
             None => Err(format!(
                 "unknown preset `{name}`; known presets: {}",
-                toonwater::engine::scene::preset_names().join(", ")
+                toonwater_engine::scene::preset_names().join(", ")
             )),
         },
     }

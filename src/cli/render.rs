@@ -4,10 +4,10 @@
 use image::RgbImage;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use toonwater::engine::render::{Camera, NamedView, RenderScene, Renderer, Style, encode_png};
-use toonwater::engine::scene::{Limits, Scene};
-use toonwater::engine::sim::Simulation;
-use toonwater::engine::surface::{SurfaceParams, extract};
+use toonwater_engine::render::{Camera, NamedView, RenderScene, Renderer, Style, encode_png};
+use toonwater_engine::scene::{Limits, Scene};
+use toonwater_engine::sim::Simulation;
+use toonwater_engine::surface::{SurfaceParams, extract};
 
 /// Arguments of `render`.
 #[derive(Debug, clap::Args)]

@@ -3,8 +3,8 @@
 
 use serde::Serialize;
 use std::time::Instant;
-use toonwater::engine::scene::{Limits, Scene};
-use toonwater::engine::sim::Simulation;
+use toonwater_engine::scene::{Limits, Scene};
+use toonwater_engine::sim::Simulation;
 
 /// Arguments of `simulate`.
 #[derive(Debug, clap::Args)]

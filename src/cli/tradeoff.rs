@@ -14,10 +14,10 @@ use super::tradeoff_plot::{PlotPoint, plot};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
-use toonwater::engine::scene::{MAX_OBSTACLE_SPEED, Scene};
-use toonwater::engine::scene::{Quality, SolverMethod};
-use toonwater::engine::surface::{SurfaceParams, extract};
-use toonwater::engine::validation::{
+use toonwater_engine::scene::{MAX_OBSTACLE_SPEED, Scene};
+use toonwater_engine::scene::{Quality, SolverMethod};
+use toonwater_engine::surface::{SurfaceParams, extract};
+use toonwater_engine::validation::{
     DamBreakRun, VALIDATION_VISCOSITY, dam_break_scene, dam_break_scene_with_gate, martin_moyce,
     run_dam_break,
 };

@@ -7,8 +7,8 @@
 
 use font8x8::legacy::{BASIC_LEGACY, LATIN_LEGACY};
 use image::{Rgb, RgbImage};
-use toonwater::engine::scene::Quality;
-use toonwater::engine::validation::{T_END, T_HELD_OUT, T_WINDOW};
+use toonwater_engine::scene::Quality;
+use toonwater_engine::validation::{T_END, T_HELD_OUT, T_WINDOW};
 
 /// One configuration's figures, as the plot needs them.
 pub struct PlotPoint {

@@ -5,9 +5,9 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
-use crate::engine::scene::SceneError;
-use crate::engine::sim::SimError;
-use crate::engine::surface::SurfaceError;
+use toonwater_engine::scene::SceneError;
+use toonwater_engine::sim::SimError;
+use toonwater_engine::surface::SurfaceError;
 
 /// Why a request failed.
 #[derive(Debug, thiserror::Error)]

@@ -28,10 +28,10 @@ use super::outputs::MeshQuery;
 use super::render::{FrameParams, FrameQuery, render_png};
 use super::scene_input::resolve_scene;
 use super::sessions::lock;
-use crate::engine::export::encode_glb;
-use crate::engine::scene::{Limits, validate};
-use crate::engine::sim::Simulation;
-use crate::engine::surface::extract;
+use toonwater_engine::export::encode_glb;
+use toonwater_engine::scene::{Limits, validate};
+use toonwater_engine::sim::Simulation;
+use toonwater_engine::surface::extract;
 
 /// What a job writes per output frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -8,8 +8,8 @@ use serde::{Deserialize, Serialize};
 use super::compute::Compute;
 use super::error::ApiError;
 use super::sessions::{Session, Snapshot, lock};
-use crate::engine::export::encode_glb;
-use crate::engine::surface::{SurfaceOverrides, SurfaceParams, extract};
+use toonwater_engine::export::encode_glb;
+use toonwater_engine::surface::{SurfaceOverrides, SurfaceParams, extract};
 
 /// Magic of the binary particle layout.
 pub const PARTICLES_MAGIC: &[u8; 4] = b"TWP1";

@@ -10,14 +10,14 @@ use serde::Deserialize;
 use super::compute::Compute;
 use super::error::ApiError;
 use super::sessions::{Session, lock};
-use crate::engine::mesh::Mesh;
-use crate::engine::render::{
+use toonwater_engine::mesh::Mesh;
+use toonwater_engine::render::{
     Camera, MAX_SIDE, MIN_SIDE, NamedView, RenderError, RenderScene, Style, encode_png,
     render_frame,
 };
-use crate::engine::scene::{FluidParams, Scene};
-use crate::engine::sim::Particles;
-use crate::engine::surface::{SurfaceParams, extract};
+use toonwater_engine::scene::{FluidParams, Scene};
+use toonwater_engine::sim::Particles;
+use toonwater_engine::surface::{SurfaceParams, extract};
 
 /// Default frame width and height, pixels.
 pub const DEFAULT_SIZE: (u32, u32) = (640, 360);

@@ -4,7 +4,7 @@
 use serde_json::Value;
 
 use super::error::ApiError;
-use crate::engine::scene::{Scene, preset, preset_names, scaled_dam_break};
+use toonwater_engine::scene::{Scene, preset, preset_names, scaled_dam_break};
 
 /// Resolves a create (or job) body to a scene. `preset` names a built-in scene.
 pub fn resolve_scene(

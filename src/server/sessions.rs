@@ -15,9 +15,9 @@ use tokio::sync::watch;
 use super::cache::FrameCache;
 use super::config::ServerLimits;
 use super::error::ApiError;
-use crate::engine::scene::FluidParams;
-use crate::engine::scene::{Limits, Scene, validate};
-use crate::engine::sim::{FrameReport, Health, Particles, Simulation};
+use toonwater_engine::scene::FluidParams;
+use toonwater_engine::scene::{Limits, Scene, validate};
+use toonwater_engine::sim::{FrameReport, Health, Particles, Simulation};
 
 /// How a running session paces itself.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]

@@ -3,8 +3,8 @@
 use axum::extract::Path;
 use serde::Serialize;
 
-use crate::engine::scene::{PRESETS, Scene};
 use crate::server::error::ApiError;
+use toonwater_engine::scene::{PRESETS, Scene};
 
 /// One listed preset.
 #[derive(Serialize)]
@@ -27,7 +27,7 @@ pub async fn list() -> axum::Json<serde_json::Value> {
 
 /// `GET /v1/presets/{name}`: the preset's scene JSON, to copy and edit.
 pub async fn show(Path(name): Path<String>) -> Result<axum::Json<Scene>, ApiError> {
-    crate::engine::scene::preset(&name)
+    toonwater_engine::scene::preset(&name)
         .map(axum::Json)
         .ok_or_else(|| ApiError::NotFound(format!("no preset `{name}`")))
 }

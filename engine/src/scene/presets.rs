@@ -1,0 +1,115 @@
+//! The built-in scenes. Each is a JSON file under `presets/` that a user can copy and edit
+//! (`toonwater presets NAME` prints it).
+
+use super::schema::Scene;
+
+/// A built-in scene: its name, one line on what it shows, and its JSON text.
+#[derive(Clone, Copy, Debug)]
+pub struct Preset {
+    /// Name used in the CLI and the API.
+    pub name: &'static str,
+    /// What the scene shows.
+    pub summary: &'static str,
+    /// The scene JSON.
+    pub json: &'static str,
+}
+
+/// Every built-in scene.
+pub const PRESETS: &[Preset] = &[
+    Preset {
+        name: "dam_break",
+        summary: "Martin & Moyce 1952: a column of width a = 0.1 m and height 2a collapses along a 1 m tank",
+        json: include_str!("presets/dam_break.json"),
+    },
+    Preset {
+        name: "drop",
+        summary: "a drop falls into a resting pool",
+        json: include_str!("presets/drop.json"),
+    },
+    Preset {
+        name: "fountain",
+        summary: "an upward jet from a nozzle into a basin",
+        json: include_str!("presets/fountain.json"),
+    },
+    Preset {
+        name: "splishsplash_dam_break",
+        summary: "SPlisHSPlasH's DFSPH benchmark: a 0.5 x 0.5 x 1 m column, 31,250 particles of 2 cm, 0.05% tolerance",
+        json: include_str!("presets/splishsplash_dam_break.json"),
+    },
+    Preset {
+        name: "paper",
+        summary: "the paper's parameters (Kelager 2006 set, k = 3) with about 9,000 particles, 11 cm deep",
+        json: include_str!("presets/paper.json"),
+    },
+];
+
+/// The preset's scene, if a preset has that name.
+pub fn preset(name: &str) -> Option<Scene> {
+    let p = PRESETS.iter().find(|p| p.name == name)?;
+    // The JSON files are part of the build and tested to parse; a failure here is a bug.
+    Some(Scene::from_json(p.json).expect("built-in preset parses"))
+}
+
+/// Names of all presets, in listing order.
+pub fn preset_names() -> Vec<&'static str> {
+    PRESETS.iter().map(|p| p.name).collect()
+}
+
+/// A dam break at the paper's kernel radius, mass and viscosity scaled to about
+/// `particles` particles, for benchmarks: a square column 0.4 m tall in the corner of a tank
+/// twice its length. k = 3 would compress a 0.4 m column by ≈3.7× and triple the neighbour
+/// counts, so the stiffness is raised to k = 80 m²/s² (hydrostatic compression ≈5%) to
+/// keep ≈20 neighbours per particle; the CFL substeps that brings come with it.
+pub fn scaled_dam_break(particles: usize) -> Scene {
+    let spacing = (0.02f32 / 998.29).cbrt();
+    let height = 0.4f32;
+    let layers = (height / spacing).round();
+    let side = ((particles as f32 / layers).sqrt().max(1.0) * spacing).max(2.0 * spacing);
+    let json = serde_json::json!({
+        "name": format!("scaled_dam_break_{particles}"),
+        "domain": { "min": [0.0, 0.0, 0.0], "max": [2.0 * side, side, 2.0 * height] },
+        "fluid": { "particle_mass": 0.02, "kernel_radius": 0.0457, "viscosity": 3.5, "stiffness": 80.0 },
+        "solver": { "method": "muller2003", "frame_dt": 0.01, "cfl": 0.4, "max_substeps": 64 },
+        "blocks": [{ "min": [0.0, 0.0, 0.0], "max": [side, side, layers * spacing] }]
+    });
+    serde_json::from_value(json).expect("scaled dam break is a valid scene")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Limits, validate};
+
+    #[test]
+    fn every_preset_parses_and_validates() {
+        for p in PRESETS {
+            let scene = Scene::from_json(p.json).unwrap_or_else(|e| panic!("{}: {e}", p.name));
+            let valid =
+                validate(&scene, &Limits::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name));
+            assert!(valid.max_particles > 0, "{} has no fluid", p.name);
+        }
+    }
+
+    #[test]
+    fn the_splishsplash_benchmark_has_its_31250_particles() {
+        let v = validate(
+            &preset("splishsplash_dam_break").unwrap(),
+            &Limits::default(),
+        )
+        .unwrap();
+        assert_eq!(v.initial_particles, 31_250);
+        assert!((v.fluid.kernel_radius - 0.04).abs() < 1e-6);
+    }
+
+    #[test]
+    fn paper_preset_has_about_nine_thousand_particles() {
+        let v = validate(&preset("paper").unwrap(), &Limits::default()).unwrap();
+        assert!(
+            (8_000..10_000).contains(&v.initial_particles),
+            "{}",
+            v.initial_particles
+        );
+        assert!((v.fluid.kernel_radius - 0.0457).abs() < 1e-6);
+        assert!((v.fluid.mass - 0.02).abs() < 1e-9);
+    }
+}

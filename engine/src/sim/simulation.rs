@@ -1,0 +1,676 @@
+//! The simulation: fixed frames outside, CFL-safe substeps inside.
+//!
+//! One substep: emit due particles → counting-sort by cell and reorder → density pass
+//! (builds neighbour lists) → force pass (kicked velocities) → drift with collisions.
+//! Every pass is a gather per particle over fixed chunks, so the state after N frames is
+//! bit-identical at any thread count.
+
+use super::boundary::Boundary;
+use super::cubic::CubicKernel;
+use super::density::density_pass;
+use super::dfsph::{Dfsph, DfsphParams, DfsphStats};
+use super::emitter::EmitterState;
+use super::error::SimError;
+use super::grid::Grid;
+use super::kernels::Kernels;
+use super::muller2003::{ForceParams, force_pass};
+use super::neighbours::{CHUNK, NeighbourLists};
+use super::particles::Particles;
+use super::phases::{PhaseTimes, lap};
+use super::report::{FrameReport, Health};
+use super::walls::WallDensity;
+use crate::scene::{
+    FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
+};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Floor on the speed in `dfsph`'s CFL limit, m/s. The solves predict the density change
+/// linearly; with steps of 10 ms a resting 10 cm tank at 1 cm spacing (v ≈ 0, so no CFL
+/// bound) overshot that prediction and started to slosh at metres per second, while at
+/// 4 ms it stayed at rest. The floor gives λ s / (1 m/s), 4 ms at 1 cm and λ = 0.4, the
+/// same role as SPlisHSPlasH's 5 ms cap on its CFL step, scaled with the resolution.
+pub const DFSPH_REFERENCE_SPEED: f32 = 1.0;
+
+/// A running SPH simulation of one validated scene.
+#[derive(Debug)]
+pub struct Simulation {
+    valid: ValidScene,
+    particles: Particles,
+    grid: Grid,
+    lists: NeighbourLists,
+    /// Sort permutation (`sorted[k] = old[perm[k]]`).
+    perm: Vec<u32>,
+    /// Reorder buffer, then the kicked velocities of the force pass.
+    scratch: Vec<Vec3>,
+    boundary: Boundary,
+    emitters: Vec<EmitterState>,
+    force: ForceParams,
+    /// The incompressible solver's state, only for `dfsph` scenes.
+    dfsph: Option<Dfsph>,
+    frame: u64,
+    last_max_speed: f32,
+    last_max_accel: f32,
+    blowup_speed: f32,
+    health: Health,
+    failed: Option<SimError>,
+    /// What the last `dfsph` substep's solves did.
+    last_solve: DfsphStats,
+    /// Wall-clock seconds per substep phase since the start.
+    phases: PhaseTimes,
+    /// Particles due from the emitters this substep, before the `dfsph` site check.
+    due: Vec<(Vec3, Vec3)>,
+    /// Due particles the site check dropped since the frame began.
+    blocked: u32,
+}
+
+impl Simulation {
+    /// Validates `scene` against `limits` and builds its initial state.
+    pub fn from_scene(scene: &Scene, limits: &Limits) -> Result<Self, SceneError> {
+        Ok(Self::new(validate(scene, limits)?))
+    }
+
+    /// Builds the initial state of a validated scene.
+    pub fn new(valid: ValidScene) -> Self {
+        let scene = &valid.scene;
+        let fluid = valid.fluid;
+        let particles = fill(&valid);
+        let (min, max) = (
+            Vec3::from_array(scene.domain.min),
+            Vec3::from_array(scene.domain.max),
+        );
+        let emitters: Vec<_> = scene
+            .emitters
+            .iter()
+            .map(|e| EmitterState::new(e, fluid.spacing))
+            .collect();
+        let gravity = Vec3::from_array(scene.gravity);
+        let dfsph = match scene.solver.method {
+            SolverMethod::Muller2003 => None,
+            SolverMethod::Dfsph => Some(new_dfsph(scene, &fluid, gravity)),
+        };
+        let force = ForceParams {
+            kernels: Kernels::new(fluid.kernel_radius),
+            mass: fluid.mass,
+            rest_density: fluid.rest_density,
+            stiffness: fluid.stiffness,
+            viscosity: fluid.viscosity,
+            gravity,
+            surface_tension: fluid.surface_tension,
+            pressure_floor: if fluid.clamp_pressure {
+                0.0
+            } else {
+                f32::NEG_INFINITY
+            },
+        };
+        let initial_speed = particles
+            .velocity
+            .iter()
+            .map(|v| v.length())
+            .fold(0.0, f32::max);
+        let jet_speed = scene.emitters.iter().map(|e| e.speed).fold(0.0, f32::max);
+        let obstacle_speed = scene
+            .obstacles
+            .iter()
+            .filter_map(|o| o.motion().map(|m| m.top_speed()))
+            .fold(0.0, f32::max);
+        // No flow in this scene can be faster than ten times the sum of what it starts with,
+        // what jets and moving obstacles give it, what gravity gives across the domain's
+        // diagonal, and the speed of sound.
+        let fall_speed = (2.0 * gravity.length() * (max - min).length()).sqrt();
+        let blowup_speed = 10.0
+            * (initial_speed + jet_speed + obstacle_speed + fall_speed + fluid.stiffness.sqrt());
+        let mut sim = Self {
+            grid: Grid::new(min, max, fluid.kernel_radius),
+            lists: NeighbourLists::default(),
+            perm: Vec::new(),
+            scratch: Vec::new(),
+            boundary: Boundary::new(min, max, scene.domain.open_top, &scene.obstacles),
+            emitters,
+            force,
+            dfsph,
+            frame: 0,
+            last_max_speed: initial_speed,
+            last_max_accel: gravity.length(),
+            blowup_speed,
+            health: Health::default(),
+            failed: None,
+            last_solve: DfsphStats::default(),
+            phases: PhaseTimes::default(),
+            due: Vec::new(),
+            blocked: 0,
+            particles,
+            valid,
+        };
+        if sim.dfsph.is_some() && !sim.emitters.is_empty() {
+            // The emitters' site check reads the grid: sort once now so the first substep
+            // sees the initial fluid. The first substep's stable sort then keeps this
+            // order, so the state is the same as without it.
+            sim.sort_by_cell();
+            let rho0 = sim.valid.fluid.rest_density;
+            sim.particles.density.fill(rho0);
+        }
+        sim.health = sim.measure_health();
+        sim
+    }
+
+    /// The scene being simulated.
+    pub fn scene(&self) -> &Scene {
+        &self.valid.scene
+    }
+
+    /// Resolved fluid parameters.
+    pub fn fluid(&self) -> &FluidParams {
+        &self.valid.fluid
+    }
+
+    /// The particles, in the current (cell-sorted) order.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Frames stepped so far.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// Simulated time, seconds (frames × frame_dt).
+    pub fn time(&self) -> f64 {
+        self.frame as f64 * self.valid.scene.solver.frame_dt as f64
+    }
+
+    /// Wall-clock seconds spent in each substep phase since the simulation started.
+    pub fn phase_times(&self) -> &PhaseTimes {
+        &self.phases
+    }
+
+    /// Health after the last frame (or at creation).
+    pub fn health(&self) -> &Health {
+        &self.health
+    }
+
+    /// The error that stopped the simulation, if it is stopped.
+    pub fn failure(&self) -> Option<&SimError> {
+        self.failed.as_ref()
+    }
+
+    /// Neighbour lists of the last density pass (sorted particle order).
+    pub fn neighbours(&self) -> &NeighbourLists {
+        &self.lists
+    }
+
+    /// Bytes of heap the simulation state holds (particles, sort buffers, neighbour lists
+    /// and grid).
+    pub fn heap_bytes(&self) -> usize {
+        self.memory().iter().map(|(_, b)| b).sum()
+    }
+
+    /// Heap bytes by part: (name, bytes), capacities included.
+    pub fn memory(&self) -> Vec<(&'static str, usize)> {
+        let p = &self.particles;
+        let offsets: usize = self
+            .lists
+            .chunks
+            .iter()
+            .map(|c| c.offsets.capacity() * 4)
+            .sum();
+        vec![
+            ("position", p.position.capacity() * 12),
+            ("velocity", p.velocity.capacity() * 12),
+            ("density", p.density.capacity() * 4),
+            ("id", p.id.capacity() * 4),
+            ("sort permutation", self.perm.capacity() * 4),
+            ("scratch", self.scratch.capacity() * 12),
+            ("neighbour offsets", offsets),
+            ("neighbour indices", self.lists.heap_bytes() - offsets),
+            ("grid", self.grid.heap_bytes()),
+            ("dfsph", self.dfsph.as_ref().map_or(0, |d| d.heap_bytes())),
+        ]
+    }
+
+    /// Largest stable substep for the current state, seconds: the CFL limit
+    /// λ h / (v_max + c) with c = √k, the viscous limit 0.125 h² ρ0 / μ, and the force
+    /// limit 0.25 √(h / a_max).
+    ///
+    /// `dfsph` has no speed of sound: its CFL limit is λ s / max(v_max, 1 m/s) with s the
+    /// particle spacing (as in Bender & Koschier and SPlisHSPlasH), with the same viscous
+    /// and force limits; see [`DFSPH_REFERENCE_SPEED`].
+    pub fn dt_limit(&self) -> f32 {
+        let f = &self.valid.fluid;
+        let h = f.kernel_radius;
+        let cfl = self.valid.scene.solver.cfl;
+        // An obstacle moving during this frame counts as fluid as fast as it goes: it can
+        // push fluid to its speed within a substep.
+        let frame_dt = self.valid.scene.solver.frame_dt as f64;
+        let (t0, t1) = (
+            self.frame as f64 * frame_dt,
+            (self.frame + 1) as f64 * frame_dt,
+        );
+        let speed = self
+            .boundary
+            .obstacles
+            .iter()
+            .filter_map(|o| o.motion())
+            .filter(|m| (m.start as f64) < t1 && (m.stop as f64) > t0)
+            .map(|m| m.top_speed())
+            .fold(self.last_max_speed, f32::max);
+        let mut dt = match self.dfsph {
+            None => cfl * h / (speed + f.stiffness.sqrt()),
+            Some(_) => cfl * f.spacing / speed.max(DFSPH_REFERENCE_SPEED),
+        };
+        if f.viscosity > 0.0 {
+            dt = dt.min(0.125 * h * h * f.rest_density / f.viscosity);
+        }
+        if self.last_max_accel > 0.0 {
+            dt = dt.min(0.25 * (h / self.last_max_accel).sqrt());
+        }
+        dt
+    }
+
+    /// Advances exactly one frame (`solver.frame_dt` seconds) in as many substeps as the
+    /// stability limits need, up to `solver.max_substeps`.
+    pub fn step_frame(&mut self) -> Result<FrameReport, SimError> {
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        let solver = &self.valid.scene.solver;
+        let (frame_dt, max_substeps) = (solver.frame_dt as f64, solver.max_substeps);
+        let t_end = (self.frame + 1) as f64 * frame_dt;
+        let mut t = self.frame as f64 * frame_dt;
+        let mut report = FrameReport {
+            frame: self.frame + 1,
+            time: t_end,
+            min_dt: f32::INFINITY,
+            ..Default::default()
+        };
+        let before = self.particles.len();
+        self.blocked = 0;
+        loop {
+            let remaining = t_end - t;
+            let left = max_substeps - report.substeps;
+            let mut n = (remaining / self.dt_limit() as f64).ceil().max(1.0);
+            if n > left as f64 {
+                n = left as f64;
+                report.capped = true;
+            }
+            let last = n <= 1.0;
+            let dt = if last { remaining } else { remaining / n };
+            if let Err(e) = self.substep(t, dt) {
+                self.failed = Some(e.clone());
+                return Err(e);
+            }
+            report.substeps += 1;
+            report.density_iterations += self.last_solve.density_iterations;
+            report.divergence_iterations += self.last_solve.divergence_iterations;
+            report.solver_density_error = self.last_solve.density_error;
+            report.min_dt = report.min_dt.min(dt as f32);
+            t += dt;
+            if last {
+                break;
+            }
+        }
+        self.frame += 1;
+        report.emitted = (self.particles.len() - before) as u32;
+        report.blocked = std::mem::take(&mut self.blocked);
+        self.health = self.measure_health();
+        report.health = self.health;
+        Ok(report)
+    }
+
+    fn unstable(&self, t: f64, reason: String) -> SimError {
+        SimError::Unstable {
+            frame: self.frame + 1,
+            time: t,
+            reason,
+        }
+    }
+
+    fn substep(&mut self, t: f64, dt: f64) -> Result<(), SimError> {
+        // Moving obstacles: the density sums see them where they are at t, the drift sweeps
+        // them from there to t + dt.
+        self.boundary.set_substep(t, t + dt);
+        if let Some(d) = &mut self.dfsph {
+            d.set_time(t);
+        }
+        let mut clock = Instant::now();
+        self.emit(t, t + dt);
+        self.sort_by_cell();
+        self.phases.sort += lap(&mut clock);
+        let n = self.particles.len();
+        let p = &mut self.particles;
+        let f = &self.force;
+        density_pass(
+            &self.grid,
+            &p.position,
+            &f.kernels,
+            f.mass,
+            &mut self.lists,
+            &mut p.density,
+        );
+        self.scratch.resize(n, Vec3::ZERO);
+        self.phases.neighbours += lap(&mut clock);
+        if self.dfsph.is_some() {
+            return self.dfsph_substep(t, dt);
+        }
+        let p = &self.particles;
+        let f = &self.force;
+        let stats = force_pass(
+            f,
+            &p.position,
+            &p.velocity,
+            &p.density,
+            &self.lists,
+            dt as f32,
+            &mut self.scratch,
+        );
+        self.phases.pressure += lap(&mut clock);
+        self.finish_substep(
+            t,
+            dt,
+            stats.non_finite,
+            "acceleration",
+            stats.max_speed2,
+            stats.max_accel2,
+        )
+    }
+
+    /// The end every solver's substep shares: refuse a non-finite value (`what` names it) or
+    /// a kicked speed past the blow-up bound before anything moves, then drift with the
+    /// kicked velocities in `scratch` and keep the speeds and accelerations for the next
+    /// step's limit.
+    fn finish_substep(
+        &mut self,
+        t: f64,
+        dt: f64,
+        non_finite: Option<usize>,
+        what: &str,
+        max_speed2: f32,
+        max_accel2: f32,
+    ) -> Result<(), SimError> {
+        if let Some(i) = non_finite {
+            return Err(self.unstable(
+                t,
+                format!("particle {} got a non-finite {what}", self.particles.id[i]),
+            ));
+        }
+        let kicked_speed = max_speed2.sqrt();
+        if kicked_speed > self.blowup_speed {
+            return Err(self.unstable(
+                t,
+                format!(
+                    "speed {kicked_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
+                    self.blowup_speed
+                ),
+            ));
+        }
+        self.last_max_accel = max_accel2.sqrt();
+        let clock = Instant::now();
+        self.last_max_speed = self.drift(dt as f32);
+        self.phases.drift += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The `dfsph` half of a substep, after the density pass built the lists: the solves
+    /// turn a copy of the velocities into the kicked velocities the drift moves with.
+    fn dfsph_substep(&mut self, t: f64, dt: f64) -> Result<(), SimError> {
+        let p = &mut self.particles;
+        let solver = self.dfsph.as_mut().expect("dfsph scene");
+        self.scratch.copy_from_slice(&p.velocity);
+        let stats = solver.substep(
+            &p.position,
+            &mut self.scratch,
+            &mut p.density,
+            &self.lists,
+            dt as f32,
+        );
+        self.last_solve = stats;
+        let [factors, divergence, non_pressure, pressure] = stats.seconds;
+        self.phases.factors += factors;
+        self.phases.divergence += divergence;
+        self.phases.non_pressure += non_pressure;
+        self.phases.pressure += pressure;
+        self.finish_substep(
+            t,
+            dt,
+            stats.non_finite,
+            "velocity",
+            stats.max_speed2,
+            stats.max_accel2,
+        )
+    }
+
+    /// Adds the particles the emitters have due in [t, t_end). With `dfsph`, a particle
+    /// whose site already reads more than rest density with it counted ([`Dfsph::density_at`]
+    /// over the particles of the grid rows around it and those placed earlier in this
+    /// substep) is dropped and counted in `blocked`: the density solve cannot take fluid
+    /// forced into fluid that is already incompressible (it answers with speeds past the
+    /// blow-up bound), and a nozzle submerged in a full tank cannot add water either.
+    /// `muller2003` places every particle, as it always has: its soft pressure absorbs the
+    /// overlap.
+    fn emit(&mut self, t: f64, t_end: f64) {
+        let mut due = std::mem::take(&mut self.due);
+        due.clear();
+        for e in &mut self.emitters {
+            e.emit(t, t_end, |x, v| due.push((x, v)));
+        }
+        let rho0 = self.valid.fluid.rest_density;
+        let h = self.valid.fluid.kernel_radius;
+        let in_grid = self.particles.len();
+        for &(x, v) in &due {
+            if let Some(d) = &self.dfsph {
+                let pos = &self.particles.position;
+                let mut near: Vec<Vec3> = pos[in_grid..].to_vec();
+                self.grid
+                    .for_each_neighbour_row(x, h, |r| near.extend(&pos[r]));
+                if d.density_at(x, near) > rho0 {
+                    self.blocked += 1;
+                    continue;
+                }
+            }
+            let p = &mut self.particles;
+            let id = p.id.len() as u32;
+            p.position.push(x);
+            p.velocity.push(v);
+            p.density.push(rho0);
+            p.id.push(id);
+        }
+        self.due = due;
+    }
+
+    /// Counting sort by cell, then gathers every per-particle array into sorted order.
+    ///
+    /// The density buffer doubles as the sort keys and then as the id gather buffer: the
+    /// density pass rewrites it right after, and it saves 4 bytes per particle.
+    fn sort_by_cell(&mut self) {
+        let p = &mut self.particles;
+        let n = p.len();
+        p.density.resize(n, 0.0);
+        let keys: &mut [u32] = bytemuck::cast_slice_mut(&mut p.density);
+        self.grid.sort(&p.position, keys, &mut self.perm);
+        let perm = &self.perm;
+        if let Some(d) = &mut self.dfsph {
+            d.permute(perm);
+        }
+        self.scratch.resize(n, Vec3::ZERO);
+        for arr in [&mut p.position, &mut p.velocity] {
+            self.scratch
+                .par_iter_mut()
+                .zip(perm.par_iter())
+                .for_each(|(s, &k)| *s = arr[k as usize]);
+            std::mem::swap(arr, &mut self.scratch);
+        }
+        keys.par_iter_mut()
+            .zip(perm.par_iter())
+            .for_each(|(s, &k)| *s = p.id[k as usize]);
+        p.id.copy_from_slice(keys);
+    }
+
+    /// x += v' dt with v' the kicked velocity, then collisions; returns the largest speed.
+    fn drift(&mut self, dt: f32) -> f32 {
+        let b = &self.boundary;
+        let p = &mut self.particles;
+        p.position
+            .par_chunks_mut(CHUNK)
+            .zip(p.velocity.par_chunks_mut(CHUNK))
+            .zip(self.scratch.par_chunks(CHUNK))
+            .map(|((xs, vs), kicked)| {
+                let mut vmax2 = 0.0f32;
+                for ((x, v), &vk) in xs.iter_mut().zip(vs.iter_mut()).zip(kicked) {
+                    let (x1, v1) = b.collide(*x, *x + vk * dt, vk);
+                    *x = x1;
+                    *v = v1;
+                    vmax2 = vmax2.max(v1.length_squared());
+                }
+                vmax2
+            })
+            .reduce(|| 0.0, f32::max)
+            .sqrt()
+    }
+
+    fn measure_health(&self) -> Health {
+        let p = &self.particles;
+        let rho0 = self.valid.fluid.rest_density;
+        let mass = self.valid.fluid.mass as f64;
+        // Per-chunk partial sums added in chunk order: the same at any thread count.
+        let parts: Vec<(f64, f32, f32, f64, usize)> = (0..p.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
+                let (mut dev_sum, mut dev_max, mut v2max, mut ke, mut escaped) =
+                    (0.0f64, 0.0f32, 0.0f32, 0.0f64, 0);
+                for i in r {
+                    let dev = (p.density[i] / rho0 - 1.0).max(0.0);
+                    dev_sum += dev as f64;
+                    dev_max = dev_max.max(dev);
+                    let v2 = p.velocity[i].length_squared();
+                    v2max = v2max.max(v2);
+                    ke += 0.5 * mass * v2 as f64;
+                    escaped += self.boundary.is_escaped(p.position[i]) as usize;
+                }
+                (dev_sum, dev_max, v2max, ke, escaped)
+            })
+            .collect();
+        let n = p.len().max(1) as f64;
+        let mut h = Health {
+            particles: p.len(),
+            ..Default::default()
+        };
+        let mut dev_sum = 0.0;
+        for (ds, dm, v2, ke, esc) in parts {
+            dev_sum += ds;
+            h.max_density_deviation = h.max_density_deviation.max(dm);
+            h.max_speed = h.max_speed.max(v2);
+            h.kinetic_energy += ke;
+            h.escaped += esc;
+        }
+        h.max_speed = h.max_speed.sqrt();
+        h.mean_density_deviation = (dev_sum / n) as f32;
+        h.mean_neighbours = (self.lists.total() as f64 / n) as f32;
+        h
+    }
+}
+
+/// The `dfsph` solver for a scene: SPH mass calibrated on the resting lattice, boundary
+/// points on the same lattice.
+fn new_dfsph(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Dfsph {
+    let kernel = CubicKernel::new(fluid.kernel_radius);
+    let s = &scene.solver;
+    let mass = fluid.mass / kernel.lattice_sum(fluid.spacing);
+    let params = DfsphParams {
+        kernel,
+        visc: Kernels::new(fluid.kernel_radius),
+        mass,
+        min_factor: 0.01 * mass * mass * kernel.lattice_grad_sq(fluid.spacing),
+        rest_density: fluid.rest_density,
+        viscosity: fluid.viscosity,
+        gravity,
+        tolerance: s.tolerance,
+        divergence_tolerance: s.divergence_tolerance,
+        max_iterations: s.max_iterations,
+    };
+    let walls = WallDensity::new(
+        Vec3::from_array(scene.domain.min),
+        Vec3::from_array(scene.domain.max),
+        scene.domain.open_top,
+        &scene.obstacles,
+        fluid.spacing,
+        kernel,
+    );
+    Dfsph::new(params, walls)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    fn dam_break() -> Simulation {
+        Simulation::from_scene(&preset("dam_break").unwrap(), &Limits::default()).unwrap()
+    }
+
+    #[test]
+    fn phase_times_account_for_the_stepping_and_name_only_the_solver_s_phases() {
+        let mut s = preset("dam_break").unwrap();
+        let muller_start = Instant::now();
+        let mut m = Simulation::from_scene(&s, &Limits::default()).unwrap();
+        for _ in 0..3 {
+            m.step_frame().unwrap();
+        }
+        let muller_wall = muller_start.elapsed().as_secs_f64();
+        let t = m.phase_times();
+        assert!(
+            t.neighbours > 0.0 && t.pressure > 0.0 && t.drift > 0.0,
+            "{t:?}"
+        );
+        assert_eq!((t.factors, t.divergence, t.non_pressure), (0.0, 0.0, 0.0));
+        assert!(
+            t.total() <= muller_wall,
+            "{} s of phases in {muller_wall} s",
+            t.total()
+        );
+
+        s.solver.method = SolverMethod::Dfsph;
+        s.fluid.kernel_ratio = Some(2.0);
+        let mut d = Simulation::from_scene(&s, &Limits::default()).unwrap();
+        d.step_frame().unwrap();
+        let t = *d.phase_times();
+        for (name, secs) in t.entries() {
+            assert!(secs > 0.0, "{name}: {t:?}");
+        }
+        d.step_frame().unwrap();
+        assert!(d.phase_times().pressure > t.pressure, "times accumulate");
+    }
+
+    /// Steps a tampered simulation: it must stop with an `unstable` error mentioning
+    /// `what`, leave every other particle as it was, and stay stopped.
+    fn assert_stops(mut sim: Simulation, what: &str) {
+        let err = sim.step_frame().expect_err("the blow-up must be detected");
+        assert!(err.to_string().contains(what), "{err}");
+        assert_eq!(sim.frame(), 0);
+        let bad = sim
+            .particles()
+            .velocity
+            .iter()
+            .filter(|v| !v.is_finite() || v.length() > 1e5)
+            .count();
+        assert_eq!(bad, 1, "only the tampered particle may be wild");
+        assert!(sim.particles().position.iter().all(|x| x.is_finite()));
+        assert_eq!(sim.step_frame().unwrap_err(), err);
+        assert_eq!(sim.failure(), Some(&err));
+    }
+
+    #[test]
+    fn a_non_finite_velocity_stops_the_simulation_before_it_spreads() {
+        let mut sim = dam_break();
+        sim.particles.velocity[0] = Vec3::new(f32::NAN, 0.0, 0.0);
+        assert_stops(sim, "non-finite");
+    }
+
+    #[test]
+    fn a_speed_past_the_blow_up_bound_stops_the_simulation() {
+        let mut sim = dam_break();
+        sim.particles.velocity[0] = Vec3::new(0.0, 0.0, 1e6);
+        assert_stops(sim, "blow-up bound");
+    }
+}

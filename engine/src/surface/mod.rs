@@ -1,0 +1,297 @@
+//! Surface extraction: particles → colour field on a sparse grid → marching cubes → mesh.
+//!
+//! [`extract`] is the entry point. The stages, one file each: [`field`] (which blocks the
+//! particles reach, and the field sampled in a block), [`lut`] (the 256-case tables),
+//! [`marching_cubes`] (one block's triangles), `stitch` (blocks joined into one indexed
+//! mesh), [`normals`], [`smoothing`], [`spray`] (optional volume boost for lone particles),
+//! and [`checks`] (closedness and volume, for tests and callers that want to verify a mesh).
+//!
+//! ```
+//! use glam::Vec3;
+//! use toonwater_engine::export::encode_glb;
+//! use toonwater_engine::surface::{SurfaceParams, checks, extract};
+//!
+//! // A 5×5×5 cube of particles 2 cm apart.
+//! let spacing = 0.02;
+//! let positions: Vec<Vec3> = (0..125)
+//!     .map(|i| Vec3::new((i % 5) as f32, (i / 5 % 5) as f32, (i / 25) as f32) * spacing)
+//!     .collect();
+//! let mesh = extract(&positions, None, &SurfaceParams::for_spacing(spacing))?;
+//! assert!(checks::edge_report(&mesh).is_closed_manifold());
+//! let glb: Vec<u8> = encode_glb(&mesh)?;
+//! assert_eq!(&glb[..4], b"glTF");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod checks;
+#[cfg(test)]
+mod dense_reference;
+pub mod field;
+pub mod lut;
+pub mod marching_cubes;
+pub mod normals;
+pub mod smoothing;
+pub mod spray;
+mod stitch;
+#[cfg(test)]
+mod tests;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::mesh::Mesh;
+use field::{BlockField, Lattice, Sources};
+
+thread_local! {
+    /// Each thread's block buffers (≈ 0.8 MB), kept between blocks and between calls: a
+    /// fresh set per block or per frame costs page faults and a memset as large as the
+    /// field work itself. Nothing in them outlives one block's use.
+    static WORKSPACE: std::cell::RefCell<(BlockField, marching_cubes::Scratch)> =
+        std::cell::RefCell::default();
+}
+
+/// Optional overrides of [`SurfaceParams`], as a CLI or a request gives them; absent ones
+/// keep the defaults for the particle spacing. One place for the rule both front ends need:
+/// a larger `cell_size` drags the default kernel radius up to at least one cell.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SurfaceOverrides {
+    /// Marching-cubes cell size, m.
+    pub cell_size: Option<f32>,
+    /// Field kernel radius, m.
+    pub kernel_radius: Option<f32>,
+    /// Iso-level, dimensionless.
+    pub iso_level: Option<f32>,
+    /// Taubin smoothing iterations.
+    pub smoothing_iterations: Option<u32>,
+    /// Spray floor, dimensionless (0 = off).
+    pub min_particle_field: Option<f32>,
+}
+
+impl SurfaceOverrides {
+    /// The parameters for particles `spacing` metres apart with these overrides, validated.
+    pub fn params(&self, spacing: f32) -> Result<SurfaceParams, SurfaceError> {
+        let mut p = SurfaceParams::for_spacing(spacing);
+        if let Some(c) = self.cell_size {
+            p.cell_size = c;
+            p.kernel_radius = p.kernel_radius.max(c);
+        }
+        if let Some(k) = self.kernel_radius {
+            p.kernel_radius = k;
+        }
+        if let Some(i) = self.iso_level {
+            p.iso_level = i;
+        }
+        if let Some(s) = self.smoothing_iterations {
+            p.smoothing_iterations = s;
+        }
+        if let Some(m) = self.min_particle_field {
+            p.min_particle_field = m;
+        }
+        p.validate()?;
+        Ok(p)
+    }
+}
+
+/// Knobs of the surface extraction. Build with [`SurfaceParams::for_spacing`] and change
+/// what you need; [`SurfaceParams::validate`] says what is out of range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceParams {
+    /// Rest spacing of the particles, m. Each particle carries a volume of `spacing³`.
+    pub particle_spacing: f32,
+    /// Marching-cubes cell size, m. Default: half the particle spacing.
+    pub cell_size: f32,
+    /// Support radius of the field's poly6 kernel, m. Default: twice the particle spacing
+    /// (about 33 particles in reach); larger is smoother and rounder, and costs ∝ radius³.
+    pub kernel_radius: f32,
+    /// Iso-level of the colour field, dimensionless (1 deep inside the fluid). Default 0.5:
+    /// on a flat surface the field is 0.5 where the particles' volume ends.
+    pub iso_level: f32,
+    /// Taubin smoothing iterations on the mesh; 0 turns smoothing off. Default 2.
+    pub smoothing_iterations: u32,
+    /// Spray: a particle whose own colour-field value is below this carries more volume,
+    /// enough to reach it, so lone droplets and one-particle sheets mesh instead of
+    /// vanishing (see [`spray`]). Dimensionless, 0 (off) or above `iso_level`, below 1;
+    /// 0.6 keeps bulk water as it is. Costs a particle neighbour search (≈ half the
+    /// extraction's time again at 100k particles). Default 0 (off).
+    pub min_particle_field: f32,
+    /// Most grid cells the sparse grid may sample; past it [`extract`] fails with
+    /// [`SurfaceError::TooManyCells`]. Default 2²⁷ (≈134 M cells, ≈1 s of work).
+    pub max_cells: u64,
+}
+
+impl SurfaceParams {
+    /// Volume each particle carries, spacing³, m³. Written as two multiplications, not
+    /// `powi(3)`: `powi`'s precision is unspecified, and LLVM may constant-fold it in one
+    /// caller and call the runtime in another, which made the sparse path and the dense
+    /// reference disagree by one ulp in some builds.
+    pub fn particle_volume(&self) -> f32 {
+        let s = self.particle_spacing;
+        s * s * s
+    }
+
+    /// The documented defaults for particles `spacing` metres apart.
+    pub fn for_spacing(spacing: f32) -> Self {
+        Self {
+            particle_spacing: spacing,
+            cell_size: spacing / 2.0,
+            kernel_radius: 2.0 * spacing,
+            iso_level: 0.5,
+            smoothing_iterations: 2,
+            min_particle_field: 0.0,
+            max_cells: 1 << 27,
+        }
+    }
+
+    /// Checks every knob is finite and in range.
+    pub fn validate(&self) -> Result<(), SurfaceError> {
+        let bad = |what: &'static str| Err(SurfaceError::InvalidParams(what));
+        let positive = |x: f32| x.is_finite() && x > 0.0;
+        if !positive(self.particle_spacing) {
+            return bad("particle_spacing must be a positive number of metres");
+        }
+        if !positive(self.cell_size) {
+            return bad("cell_size must be a positive number of metres");
+        }
+        // Field work per particle grows as (kernel_radius / cell_size)³.
+        if !positive(self.kernel_radius) || self.kernel_radius > 16.0 * self.cell_size {
+            return bad("kernel_radius must be positive and at most 16 cell sizes");
+        }
+        if self.kernel_radius < self.cell_size {
+            return bad("kernel_radius must be at least one cell size");
+        }
+        if !(self.iso_level.is_finite() && self.iso_level > 0.0 && self.iso_level < 1.0) {
+            return bad("iso_level must lie strictly between 0 and 1");
+        }
+        let m = self.min_particle_field;
+        if !(m == 0.0 || (m > self.iso_level && m < 1.0)) {
+            return bad("min_particle_field must be 0 (off) or between iso_level and 1");
+        }
+        if self.smoothing_iterations > 100 {
+            return bad("smoothing_iterations must be at most 100");
+        }
+        Ok(())
+    }
+}
+
+/// Why a surface could not be extracted.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SurfaceError {
+    /// A parameter is out of range; the message names it.
+    #[error("invalid surface parameters: {0}")]
+    InvalidParams(&'static str),
+    /// A particle position is NaN or infinite.
+    #[error("particle {index} has a non-finite position")]
+    NonFinitePosition {
+        /// Index of the particle.
+        index: usize,
+    },
+    /// A particle velocity is NaN or infinite.
+    #[error("particle {index} has a non-finite velocity")]
+    NonFiniteVelocity {
+        /// Index of the particle.
+        index: usize,
+    },
+    /// A particle is too far from the origin for the grid.
+    #[error("particle {index} is farther than {limit} m from the origin on some axis")]
+    OutOfRange {
+        /// Index of the particle.
+        index: usize,
+        /// The largest coordinate magnitude allowed, m.
+        limit: f32,
+    },
+    /// More particles than u32 indices address.
+    #[error("{0} particles are more than the surface stage indexes")]
+    TooManyParticles(usize),
+    /// Velocities were given but not one per particle.
+    #[error("{velocities} velocities for {positions} particles")]
+    VelocityCount {
+        /// Number of positions.
+        positions: usize,
+        /// Number of velocities.
+        velocities: usize,
+    },
+    /// The fluid reaches more grid cells than `max_cells` allows.
+    #[error(
+        "the surface needs {cells} grid cells, more than the limit of {max}; use a larger cell_size"
+    )]
+    TooManyCells {
+        /// Cells the sparse grid would sample.
+        cells: u64,
+        /// The limit, `SurfaceParams::max_cells`.
+        max: u64,
+    },
+    /// The mesh would have more vertices than u32 indices address.
+    #[error("the mesh would have {vertices} vertices, more than u32 indices address")]
+    TooManyVertices {
+        /// Vertex count.
+        vertices: u64,
+    },
+    /// A broken internal invariant (a bug, not bad input).
+    #[error("internal error in surface extraction: {0}")]
+    Internal(&'static str),
+}
+
+/// Extracts the fluid surface from particle `positions` (m, z up).
+///
+/// With `velocities` (m/s, one per particle) the mesh carries per-vertex fluid speeds,
+/// kernel-weighted like the field. The mesh is closed, manifold and wound outward; its
+/// vertex order is the same at every thread count. No particles give an empty mesh.
+pub fn extract(
+    positions: &[Vec3],
+    velocities: Option<&[Vec3]>,
+    params: &SurfaceParams,
+) -> Result<Mesh, SurfaceError> {
+    params.validate()?;
+    if positions.len() >= u32::MAX as usize {
+        return Err(SurfaceError::TooManyParticles(positions.len()));
+    }
+    if let Some(v) = velocities.filter(|v| v.len() != positions.len()) {
+        return Err(SurfaceError::VelocityCount {
+            positions: positions.len(),
+            velocities: v.len(),
+        });
+    }
+    if let Some(index) = velocities.and_then(|v| v.iter().position(|v| !v.is_finite())) {
+        return Err(SurfaceError::NonFiniteVelocity { index });
+    }
+    let lattice = Lattice::new(
+        params.cell_size,
+        params.kernel_radius,
+        params.particle_volume(),
+    );
+    let lists = field::bin_particles(positions, &lattice)?;
+    let cells = lists.keys.len() as u64 * (field::BLOCK as u64).pow(3);
+    if cells > params.max_cells {
+        return Err(SurfaceError::TooManyCells {
+            cells,
+            max: params.max_cells,
+        });
+    }
+    let speeds: Option<Vec<f32>> = velocities.map(|v| v.par_iter().map(|v| v.length()).collect());
+    let factors = spray::volume_factors(positions, &lattice, params.min_particle_field);
+    let sources = Sources {
+        positions,
+        speeds: speeds.as_deref(),
+        factors: factors.as_deref(),
+    };
+    let iso = params.iso_level;
+    let blocks: Vec<_> = (0..lists.keys.len())
+        .into_par_iter()
+        .map(|i| {
+            WORKSPACE.with_borrow_mut(|(field, scratch)| {
+                let block = field::key_block(lists.keys[i]);
+                let members = lists.particles_of(i);
+                field.fill(block, members, sources, &lattice);
+                let mut mesh =
+                    marching_cubes::triangulate(field, iso, &lattice, field::key_of, scratch);
+                marching_cubes::add_speeds(
+                    field, members, sources, iso, &lattice, scratch, &mut mesh,
+                );
+                mesh
+            })
+        })
+        .collect();
+    let mut mesh = stitch::stitch(&lists.keys, &blocks, speeds.is_some())?;
+    smoothing::taubin(&mut mesh, params.smoothing_iterations);
+    Ok(mesh)
+}
