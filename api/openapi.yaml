@@ -626,7 +626,7 @@ components:
             limit: { type: string, description: The limit passed (its flag name with `_`). }
     Scene:
       type: object
-      description: A scene as `toonwater presets NAME` prints it; unknown fields are refused. See the README's scene section for every field.
+      description: A scene as `toonwater presets NAME` prints it; unknown fields are refused. See docs/scenes.md for every field.
       required: [domain]
       properties:
         name: { type: [string, "null"] }

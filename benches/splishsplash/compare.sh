@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Same-machine, same-run comparison with SPlisHSPlasH's DFSPH on the anchor dam break
-# (../shared/ANCHORS.md: 31,250 particles of radius 0.01 m, 0.5 x 1 x 0.5 m column, 2 x 2 x
+# (docs/benchmarks.md: 31,250 particles of radius 0.01 m, 0.5 x 1 x 0.5 m column, 2 x 2 x
 # 0.52 m tank, maxError 0.05 %, 0.5 s). SPlisHSPlasH comes from PyPI (pysplishsplash, its
 # own Python bindings), installed into a venv under target/. Not part of CI: a measurement
 # (≈ 1.5 min a round on 2 cores), not a test.

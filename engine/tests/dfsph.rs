@@ -214,7 +214,7 @@ fn dfsph_at_draft_compresses_less_than_muller2003_in_the_dam_break() {
 
 /// The validation the issue asks for: `dfsph` at `final` (24k particles) against Martin &
 /// Moyce. Achieved on this machine: front error 15.5% (the simulated front runs ahead of
-/// the experiment; see the README's "Speed vs accuracy"), mean density error 0.046–0.060%.
+/// the experiment; see docs/validation.md), mean density error 0.046–0.060%.
 /// The target is 3% and is not met; this asserts what is achieved so a regression shows.
 /// The lead is a constant time offset: delayed by the best ΔT ≈ 0.29 the front's mean error
 /// is 0.54%, and the same delay, never fitted to them, brings the experiment's later points

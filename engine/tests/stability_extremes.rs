@@ -1,6 +1,6 @@
 //! Stability at the extremes: each scene either runs stably (no NaN/∞, no escapes,
 //! bounded energy, substeps within the cap) or is refused up front with an error naming
-//! the limit. The outcome is in each test's name; the README's table lists them.
+//! the limit. The outcome is in each test's name; docs/validation.md's table lists them.
 
 use serde_json::{Value, json};
 use toonwater_engine::scene::{Limits, Scene, validate};
