@@ -35,6 +35,7 @@ pub mod style;
 pub mod synthetic;
 #[cfg(test)]
 mod tests;
+mod tri;
 
 use glam::Vec3;
 use image::RgbImage;

@@ -8,10 +8,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::setup::{RTri, SUB_BITS, signed_area};
-
-/// Rows per band (one parallel task each).
-pub const BAND_ROWS: usize = 16;
+use super::tri::{BAND_ROWS, RTri, SUB_BITS, TriChunk, signed_area};
 
 /// Object ids written to the G-buffer.
 pub mod object {
@@ -217,69 +214,6 @@ fn raster_band<'a>(tris: impl Iterator<Item = &'a RTri>, band: &mut Band<'_>) {
             }
             row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
         }
-    }
-}
-
-/// One chunk of set-up triangles, binned to bands of rows right where it was made (while
-/// it is in cache).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct TriChunk {
-    /// Triangles in submission order.
-    pub tris: Vec<RTri>,
-    /// `ids[start[b]..start[b + 1]]` are the triangles touching band `b`, in order.
-    start: Vec<u32>,
-    /// Triangle indices into `tris`, grouped by band.
-    ids: Vec<u32>,
-}
-
-impl TriChunk {
-    /// Bins `tris` to `bands` bands of [`BAND_ROWS`] rows.
-    #[cfg(test)]
-    pub fn new(tris: Vec<RTri>, bands: usize) -> TriChunk {
-        let mut chunk = TriChunk {
-            tris,
-            ..TriChunk::default()
-        };
-        chunk.bin(bands);
-        chunk
-    }
-
-    /// Empties the chunk, keeping its memory, and hands back its triangle list to refill
-    /// (then call [`TriChunk::bin`]).
-    pub(crate) fn refill(&mut self) -> &mut Vec<RTri> {
-        self.tris.clear();
-        &mut self.tris
-    }
-
-    /// Bins the chunk's triangles to `bands` bands, reusing the bins' memory.
-    pub(crate) fn bin(&mut self, bands: usize) {
-        let band = |row: u16| row as usize / BAND_ROWS;
-        let start = &mut self.start;
-        start.clear();
-        start.resize(bands + 1, 0);
-        for t in &self.tris {
-            for b in band(t.y0)..=band(t.y1) {
-                start[b + 1] += 1;
-            }
-        }
-        for b in 0..bands {
-            start[b + 1] += start[b];
-        }
-        let mut fill = start[..bands].to_vec();
-        self.ids.clear();
-        self.ids.resize(start[bands] as usize, 0);
-        for (i, t) in self.tris.iter().enumerate() {
-            for f in &mut fill[band(t.y0)..=band(t.y1)] {
-                self.ids[*f as usize] = i as u32;
-                *f += 1;
-            }
-        }
-    }
-
-    /// The triangles touching band `b`, in submission order.
-    fn band(&self, b: usize) -> impl Iterator<Item = &RTri> {
-        let ids = &self.ids[self.start[b] as usize..self.start[b + 1] as usize];
-        ids.iter().map(|&i| &self.tris[i as usize])
     }
 }
 

@@ -1,7 +1,8 @@
 //! The naive rasteriser the fast one is tested against: every triangle tests every pixel
 //! of the image, evaluating its edge functions from scratch, one thread, no bins or boxes.
 
-use super::raster::{Band, Edges, GBuffer, TriChunk, centre, fragment};
+use super::raster::{Band, Edges, GBuffer, centre, fragment};
+use super::tri::TriChunk;
 
 /// Rasterises `tris` pixel by pixel.
 pub fn rasterize_naive(chunks: &[TriChunk], width: usize, height: usize) -> GBuffer {

@@ -8,49 +8,13 @@ use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
 use super::camera::View;
-use super::raster::{BAND_ROWS, TriChunk};
+use super::tri::{BAND_ROWS, RTri, RVert, SUB_BITS, TriChunk, signed_area};
 
-/// Sub-pixel bits of the fixed-point screen coordinates.
-pub const SUB_BITS: u32 = 8;
 /// Guard band: vertices further than this from the image (pixels) are clipped, which keeps
 /// every edge-function product inside an i64.
 const GUARD_PX: f32 = 65536.0;
 /// Triangles set up per parallel task.
 const CHUNK: usize = 4096;
-
-/// A projected vertex ready for rasterisation.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RVert {
-    /// Screen x, 1/256 pixels, y down.
-    pub x: i32,
-    /// Screen y, 1/256 pixels, y down.
-    pub y: i32,
-    /// 1 / view depth, 1/metres.
-    pub inv_w: f32,
-    /// Vertex normal (facing the camera for two-sided back faces).
-    pub n: Vec3,
-}
-
-/// A screen triangle with positive signed area and its pixel bounding box (inclusive).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RTri {
-    /// Vertices, ordered so the edge functions are non-negative inside.
-    pub v: [RVert; 3],
-    /// First pixel column.
-    pub x0: u16,
-    /// Last pixel column.
-    pub x1: u16,
-    /// First pixel row.
-    pub y0: u16,
-    /// Last pixel row.
-    pub y1: u16,
-    /// Object id written to the G-buffer (see `super::raster::object`).
-    pub object: u8,
-    /// Whether this is water (water also records its farthest surface for thickness).
-    pub water: bool,
-    /// A back face (two-sided parts only): its normals are flipped to face the camera.
-    pub back: bool,
-}
 
 /// A triangle list to draw: borrowed mesh arrays plus how to draw them.
 pub struct Part<'a> {
@@ -268,11 +232,4 @@ fn emit(view: &View, mut v: [RVert; 3], object: u8, part: &Part<'_>, out: &mut V
         water: part.water,
         back: !front,
     });
-}
-
-/// Twice the signed area in fixed point; positive when the edge functions are positive
-/// inside (clockwise on a y-down screen).
-pub fn signed_area(v: &[RVert; 3]) -> i64 {
-    let (ax, ay) = (v[0].x as i64, v[0].y as i64);
-    (v[1].x as i64 - ax) * (v[2].y as i64 - ay) - (v[1].y as i64 - ay) * (v[2].x as i64 - ax)
 }
