@@ -9,7 +9,6 @@
 use super::error::SceneError;
 use super::schema::{Emitter, Obstacle, Scene};
 use super::validate::{FluidParams, ValidScene};
-use crate::sim::Particles;
 use glam::Vec3;
 use std::ops::ControlFlow;
 
@@ -180,27 +179,20 @@ pub(crate) fn count_initial(
     }
 }
 
-/// Creates the initial particles of a validated scene, with room reserved for everything
-/// its emitters will add.
-pub fn fill(valid: &ValidScene) -> Particles {
+/// The initial particles of a validated scene: positions (metres) and velocities (m/s) in
+/// creation order, each with room reserved for everything its emitters will add.
+pub fn fill(valid: &ValidScene) -> (Vec<Vec3>, Vec<Vec3>) {
     let n = valid.initial_particles;
     let cap = valid.max_particles;
-    let mut p = Particles {
-        position: Vec::with_capacity(cap),
-        velocity: Vec::with_capacity(cap),
-        density: Vec::with_capacity(cap),
-        id: Vec::with_capacity(cap),
-    };
+    let (mut position, mut velocity) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
     // Validation already walked these points, so the budget cannot be exceeded here.
     let walked = for_each_point(&valid.scene, &valid.fluid, n as u64, n, |_, x, v| {
-        p.position.push(x);
-        p.velocity.push(v);
-        p.density.push(valid.fluid.rest_density);
-        p.id.push(p.id.len() as u32);
+        position.push(x);
+        velocity.push(v);
         ControlFlow::Continue(())
     });
-    debug_assert!(walked.is_ok() && p.len() == n);
-    p
+    debug_assert!(walked.is_ok() && position.len() == n);
+    (position, velocity)
 }
 
 /// The emitter rate that fills its nozzle disc at the particle spacing: π r²/s² · speed/s.

@@ -19,6 +19,22 @@ pub struct Particles {
 }
 
 impl Particles {
+    /// The initial particles: `position` (metres) and `velocity` (m/s), of equal length,
+    /// at density `density` (kg/m³), with ids in that order. Every array gets the capacity
+    /// of `position`, which holds room for what the emitters will add.
+    pub(crate) fn new(position: Vec<Vec3>, velocity: Vec<Vec3>, density: f32) -> Self {
+        let (n, cap) = (position.len(), position.capacity());
+        let mut p = Self {
+            position,
+            velocity,
+            density: Vec::with_capacity(cap),
+            id: Vec::with_capacity(cap),
+        };
+        p.density.resize(n, density);
+        p.id.extend(0..n as u32);
+        p
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.position.len()

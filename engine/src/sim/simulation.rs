@@ -75,7 +75,8 @@ impl Simulation {
     pub fn new(valid: ValidScene) -> Self {
         let scene = &valid.scene;
         let fluid = valid.fluid;
-        let particles = fill(&valid);
+        let (position, velocity) = fill(&valid);
+        let particles = Particles::new(position, velocity, fluid.rest_density);
         let (min, max) = (
             Vec3::from_array(scene.domain.min),
             Vec3::from_array(scene.domain.max),
