@@ -1,15 +1,15 @@
 //! The density pass: poly6 density of every particle, building the neighbour lists that
 //! the force pass then reuses.
 
-use super::grid::Grid;
 use super::kernels::Kernels;
 use super::neighbours::{CHUNK, NeighbourLists};
+use crate::neighbourhood::Grid;
 use glam::Vec3;
 use rayon::prelude::*;
 
 /// Computes ρ_i = m Σ_j W_poly6(|x_i − x_j|) (self included) into `density` (kg/m³) and
 /// rebuilds `lists` with every j ≠ i closer than h. `grid` must be sorted for `positions`.
-pub fn density_pass(
+pub(crate) fn density_pass(
     grid: &Grid,
     positions: &[Vec3],
     kernels: &Kernels,

@@ -1,7 +1,7 @@
 //! The SPH simulation: particles, neighbour grid, kernels, solvers and boundaries.
 //!
 //! - `particles`: structure-of-arrays particle storage.
-//! - `grid`: the uniform grid and counting sort; `neighbours`: per-particle lists and the
+//! - `neighbours`: per-particle lists (built on the shared `neighbourhood` grid) and the
 //!   naive O(n²) reference search.
 //! - `kernels`: poly6, spiky gradient, viscosity Laplacian.
 //! - `density`: the density pass; `muller2003`: the paper's pressure and viscosity forces.
@@ -17,7 +17,6 @@ pub mod density;
 pub mod dfsph;
 pub mod emitter;
 pub mod error;
-pub mod grid;
 pub mod kernels;
 pub mod muller2003;
 pub mod neighbours;

@@ -11,7 +11,6 @@ use super::density::density_pass;
 use super::dfsph::{Dfsph, DfsphParams, DfsphStats};
 use super::emitter::EmitterState;
 use super::error::SimError;
-use super::grid::Grid;
 use super::kernels::Kernels;
 use super::muller2003::{ForceParams, force_pass};
 use super::neighbours::{CHUNK, NeighbourLists};
@@ -19,6 +18,7 @@ use super::particles::Particles;
 use super::phases::{PhaseTimes, lap};
 use super::report::{FrameReport, Health};
 use super::walls::WallDensity;
+use crate::neighbourhood::Grid;
 use crate::scene::{
     FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
 };

@@ -1,5 +1,5 @@
-//! The sparse scalar field: which grid blocks the particles reach, and the field sampled in
-//! one block.
+//! The sparse scalar field: which grid blocks the particles reach (binned as cells of the
+//! shared sparse neighbour bins), and the field sampled in one block.
 //!
 //! The field is the SPH colour field `f(x) = Σ_j V W(|x − x_j|, h)` with the poly6 kernel
 //! `W = 315/(64 π h⁹) (h² − r²)³` and `V = spacing³`, the volume each particle carries. Deep
@@ -21,6 +21,9 @@ use glam::{IVec3, Vec3};
 use rayon::prelude::*;
 
 use super::SurfaceError;
+use crate::neighbourhood::CellBins;
+// Blocks are the neighbour bins' cells: a block's key is its cell key.
+pub(crate) use crate::neighbourhood::{cell_key as key_of, key_cell as key_block};
 
 /// Cells per block edge.
 pub const BLOCK: i32 = 32;
@@ -34,7 +37,6 @@ pub const BLOCK_ORIGIN: i32 = -BLOCK / 2;
 pub const SIDE: usize = BLOCK as usize + 3;
 /// Largest grid index magnitude on any axis: keeps `i as f32` exact and block keys in 21 bits.
 const MAX_INDEX: f32 = (1 << 22) as f32;
-const KEY_OFFSET: i32 = 1 << 20;
 
 /// Grid and kernel constants, in metres.
 #[derive(Clone, Copy, Debug)]
@@ -104,47 +106,13 @@ pub fn poly6_term(dx: f32, dy: f32, dz: f32) -> f32 {
     w * w * w
 }
 
-/// Block `b`'s sort key: z-major, so blocks come out in (z, y, x) order.
-fn block_key(b: IVec3) -> u64 {
-    let u = (b + KEY_OFFSET).as_uvec3();
-    (u64::from(u.z) << 42) | (u64::from(u.y) << 21) | u64::from(u.x)
-}
-
-/// The block coordinates of a key made by [`key_of`].
-pub fn key_block(key: u64) -> IVec3 {
-    let m = (1u64 << 21) - 1;
-    IVec3::new(
-        (key & m) as i32,
-        ((key >> 21) & m) as i32,
-        (key >> 42) as i32,
-    ) - KEY_OFFSET
-}
-
-/// The key of block `b`, for looking up neighbours.
-pub fn key_of(b: IVec3) -> u64 {
-    block_key(b)
-}
-
-/// The active blocks, each with the particles that reach it, in ascending key order.
-pub struct BlockLists {
-    /// Block keys, ascending.
-    pub keys: Vec<u64>,
-    /// `particles[starts[i]..starts[i + 1]]` reach block `i`, ascending.
-    pub starts: Vec<usize>,
-    /// Particle indices, grouped by block.
-    pub particles: Vec<u32>,
-}
-
-impl BlockLists {
-    /// The particles that reach block `i`.
-    pub fn particles_of(&self, i: usize) -> &[u32] {
-        &self.particles[self.starts[i]..self.starts[i + 1]]
-    }
-}
-
 /// Finds the blocks each particle reaches (including their halos) and groups particles by
-/// block. Errors on a non-finite position or one too far from the origin for the grid.
-pub fn bin_particles(positions: &[Vec3], lattice: &Lattice) -> Result<BlockLists, SurfaceError> {
+/// block, keyed by [`key_of`]. Errors on a non-finite position or one too far from the
+/// origin for the grid.
+pub(crate) fn bin_particles(
+    positions: &[Vec3],
+    lattice: &Lattice,
+) -> Result<CellBins, SurfaceError> {
     if let Some(index) = positions.iter().position(|p| !p.is_finite()) {
         return Err(SurfaceError::NonFinitePosition { index });
     }
@@ -152,25 +120,11 @@ pub fn bin_particles(positions: &[Vec3], lattice: &Lattice) -> Result<BlockLists
     if let Some(index) = positions.iter().position(|p| p.abs().max_element() > limit) {
         return Err(SurfaceError::OutOfRange { index, limit });
     }
-    if positions.is_empty() {
-        return Ok(bin_sorting(&[]));
-    }
     let ranges: Vec<(IVec3, IVec3)> = positions
         .par_iter()
         .map(|&p| block_range(p, lattice))
         .collect();
-    let (lo, hi) = ranges.iter().fold((IVec3::MAX, IVec3::MIN), |(lo, hi), r| {
-        (lo.min(r.0), hi.max(r.1))
-    });
-    let dims = (hi - lo + 1).max(IVec3::ZERO).as_u64vec3();
-    let volume = dims.x.saturating_mul(dims.y).saturating_mul(dims.z);
-    // A counter per block of the bounding box is cheaper than sorting, unless the fluid is
-    // a few far-apart pieces in a mostly empty box.
-    if volume <= (4 * ranges.len() as u64).max(1 << 12) {
-        Ok(bin_counting(&ranges, lo, dims.as_uvec3()))
-    } else {
-        Ok(bin_sorting(&ranges))
-    }
+    Ok(CellBins::new(&ranges))
 }
 
 /// The first and last block (inclusive, per axis) whose stored points a particle at `p`
@@ -181,85 +135,6 @@ fn block_range(p: Vec3, lattice: &Lattice) -> (IVec3, IVec3) {
     let b = IVec3::splat(BLOCK);
     let first = |i: IVec3| (i - BLOCK_ORIGIN).div_euclid(b);
     (first(lo - 2), first(hi + 1))
-}
-
-/// The blocks of each particle's block range, `(first, last)` inclusive, in z, y, x order.
-fn blocks_of((b0, b1): (IVec3, IVec3)) -> impl Iterator<Item = IVec3> {
-    (b0.z..=b1.z).flat_map(move |z| {
-        (b0.y..=b1.y).flat_map(move |y| (b0.x..=b1.x).map(move |x| IVec3::new(x, y, z)))
-    })
-}
-
-/// [`bin_particles`] by counting: one counter per block of the box from `lo`, `dims`
-/// blocks on a side, whose z-major index order is the key order.
-fn bin_counting(ranges: &[(IVec3, IVec3)], lo: IVec3, dims: glam::UVec3) -> BlockLists {
-    let index = |b: IVec3| {
-        let l = (b - lo).as_uvec3();
-        ((l.z * dims.y + l.y) * dims.x + l.x) as usize
-    };
-    let mut counts = vec![0u32; (dims.x * dims.y * dims.z) as usize];
-    for &r in ranges {
-        for b in blocks_of(r) {
-            counts[index(b)] += 1;
-        }
-    }
-    let mut lists = BlockLists {
-        keys: Vec::new(),
-        starts: Vec::new(),
-        particles: Vec::new(),
-    };
-    // Counts become each block's next free slot.
-    let mut total = 0;
-    for (i, c) in counts.iter_mut().enumerate() {
-        if *c > 0 {
-            let l = glam::UVec3::new(
-                i as u32 % dims.x,
-                i as u32 / dims.x % dims.y,
-                i as u32 / (dims.x * dims.y),
-            );
-            lists.keys.push(block_key(lo + l.as_ivec3()));
-            lists.starts.push(total);
-            let n = *c as usize;
-            *c = total as u32;
-            total += n;
-        }
-    }
-    lists.starts.push(total);
-    lists.particles = vec![0; total];
-    for (i, &r) in ranges.iter().enumerate() {
-        for b in blocks_of(r) {
-            let slot = &mut counts[index(b)];
-            lists.particles[*slot as usize] = i as u32;
-            *slot += 1;
-        }
-    }
-    lists
-}
-
-/// [`bin_particles`] by sorting (block key, particle) pairs: for sparse boxes, and the
-/// reference [`bin_counting`] is tested against.
-fn bin_sorting(ranges: &[(IVec3, IVec3)]) -> BlockLists {
-    let mut pairs: Vec<(u64, u32)> = ranges
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(i, &r)| blocks_of(r).map(move |b| (block_key(b), i as u32)))
-        .collect();
-    // Pairs are unique, so the unstable sort is deterministic.
-    pairs.par_sort_unstable();
-    let mut lists = BlockLists {
-        keys: Vec::new(),
-        starts: Vec::new(),
-        particles: Vec::with_capacity(pairs.len()),
-    };
-    for (key, particle) in pairs {
-        if lists.keys.last() != Some(&key) {
-            lists.keys.push(key);
-            lists.starts.push(lists.particles.len());
-        }
-        lists.particles.push(particle);
-    }
-    lists.starts.push(lists.particles.len());
-    lists
 }
 
 /// The per-particle inputs of the field, all indexed like `positions`.
@@ -536,16 +411,6 @@ fn splat(out: &mut [f32], fp: &Footprint, factor: f32, speed: Option<(f32, Wante
 mod tests {
     use super::*;
 
-    #[test]
-    fn block_keys_round_trip_and_sort_z_major() {
-        let blocks = [IVec3::new(-3, 7, 2), IVec3::new(5, -1, -9), IVec3::ZERO];
-        for b in blocks {
-            assert_eq!(key_block(block_key(b)), b);
-        }
-        assert!(block_key(IVec3::new(9, 9, 0)) < block_key(IVec3::new(0, 0, 1)));
-        assert!(block_key(IVec3::new(9, 0, 0)) < block_key(IVec3::new(0, 1, 0)));
-    }
-
     /// Deep inside a lattice of particles the colour field is 1: the kernel is normalised.
     #[test]
     fn field_is_one_inside_a_lattice() {
@@ -586,29 +451,5 @@ mod tests {
             bin_particles(&far, &lattice),
             Err(SurfaceError::OutOfRange { index: 0, .. })
         ));
-    }
-
-    /// Counting and sorting bin the same particles into the same blocks, in the same order.
-    #[test]
-    fn binning_by_counting_matches_sorting() {
-        let lattice = Lattice::new(0.01, 0.04, 8e-6);
-        let positions: Vec<Vec3> = (0..500)
-            .map(|i| {
-                let t = i as f32;
-                Vec3::new((t * 0.37).sin(), (t * 0.73).cos(), (t * 0.11).sin()) * 0.9
-            })
-            .collect();
-        let ranges: Vec<(IVec3, IVec3)> = positions
-            .iter()
-            .map(|&p| block_range(p, &lattice))
-            .collect();
-        let lo = ranges.iter().fold(IVec3::MAX, |lo, r| lo.min(r.0));
-        let hi = ranges.iter().fold(IVec3::MIN, |hi, r| hi.max(r.1));
-        let counted = bin_counting(&ranges, lo, (hi - lo + 1).as_uvec3());
-        let sorted = bin_sorting(&ranges);
-        assert!(counted.keys.len() > 8, "the cloud spans several blocks");
-        assert_eq!(counted.keys, sorted.keys);
-        assert_eq!(counted.starts, sorted.starts);
-        assert_eq!(counted.particles, sorted.particles);
     }
 }

@@ -8,38 +8,43 @@
 //! meshes as a droplet. Particles in bulk water (d ≈ 1) and on flat surfaces (d ≈ 0.65)
 //! are untouched when m ≤ 0.6.
 //!
-//! The neighbour search is a uniform grid of cell = h over sorted cell keys; each sum runs
-//! over the 27 cells in a fixed order and each cell's particles in index order, so the
-//! factors are the same at every thread count.
+//! The neighbour search bins particles into cells of h (the shared sparse neighbour bins);
+//! each sum runs over the 27 cells around a particle, row by row in a fixed order and each
+//! cell's particles in index order, so the factors are the same at every thread count.
 
 use glam::{IVec3, Vec3};
 use rayon::prelude::*;
+use std::ops::Range;
 
 use super::field::{Lattice, poly6_term};
+use crate::neighbourhood::{CellBins, key_cell};
 
 /// Per-particle volume factors (≥ 1), or `None` when no particle needs a boost.
 pub fn volume_factors(positions: &[Vec3], lattice: &Lattice, min_field: f32) -> Option<Vec<f32>> {
     if min_field <= 0.0 || positions.is_empty() {
         return None;
     }
-    let cell_of = |p: Vec3| (p * lattice.inv_radius).floor().as_ivec3();
-    let mut sorted: Vec<(u64, u32)> = positions
+    let cells: Vec<(IVec3, IVec3)> = positions
         .par_iter()
-        .enumerate()
-        .map(|(i, &p)| (cell_key(cell_of(p)), i as u32))
+        .map(|&p| {
+            let c = (p * lattice.inv_radius).floor().as_ivec3();
+            (c, c)
+        })
         .collect();
-    sorted.par_sort_unstable();
-    // Sorted copies of the positions, so neighbour cells are contiguous runs in memory.
-    let near: Vec<Vec3> = sorted.iter().map(|&(_, i)| positions[i as usize]).collect();
-    let cells: Vec<&[(u64, u32)]> = sorted.chunk_by(|a, b| a.0 == b.0).collect();
-    let per_cell: Vec<Vec<(u32, f32)>> = cells
-        .par_iter()
-        .map(|members| {
-            let c = cell_of(positions[members[0].1 as usize]);
-            let runs = neighbour_runs(&sorted, c);
-            members
+    let bins = CellBins::new(&cells);
+    // Binned copies of the positions, so a row of cells is a contiguous run in memory.
+    let near: Vec<Vec3> = bins
+        .particles
+        .iter()
+        .map(|&i| positions[i as usize])
+        .collect();
+    let per_cell: Vec<Vec<(u32, f32)>> = (0..bins.keys.len())
+        .into_par_iter()
+        .map(|k| {
+            let runs = neighbour_runs(&bins, key_cell(bins.keys[k]));
+            bins.particles_of(k)
                 .iter()
-                .map(|&(_, i)| {
+                .map(|&i| {
                     let p = positions[i as usize];
                     let mut sum = 0.0f32;
                     for run in &runs {
@@ -68,26 +73,13 @@ pub fn volume_factors(positions: &[Vec3], lattice: &Lattice, min_field: f32) -> 
     factors.iter().any(|&f| f > 1.0).then_some(factors)
 }
 
-/// Grid cell `c`'s sort key, x fastest, so a row of x-neighbours has consecutive keys.
-fn cell_key(c: IVec3) -> u64 {
-    let u = (c + (1 << 20)).as_uvec3();
-    (u64::from(u.z) << 42) | (u64::from(u.y) << 21) | u64::from(u.x)
-}
-
-/// Index ranges into `sorted` of the particles in the 27 cells around `c`, one range per
-/// row of three x-neighbours, in a fixed order.
-fn neighbour_runs(sorted: &[(u64, u32)], c: IVec3) -> Vec<std::ops::Range<usize>> {
-    let mut runs = Vec::with_capacity(9);
-    for dz in -1..=1 {
-        for dy in -1..=1 {
-            let lo = cell_key(c + IVec3::new(-1, dy, dz));
-            let hi = cell_key(c + IVec3::new(1, dy, dz));
-            let start = sorted.partition_point(|e| e.0 < lo);
-            let end = sorted.partition_point(|e| e.0 <= hi);
-            runs.push(start..end);
-        }
-    }
-    runs
+/// The runs of `bins.particles` in the 27 cells around `c`: one per row of three
+/// x-neighbours, z outer, y inner.
+fn neighbour_runs(bins: &CellBins, c: IVec3) -> [Range<usize>; 9] {
+    std::array::from_fn(|r| {
+        let (dy, dz) = (r as i32 % 3 - 1, r as i32 / 3 - 1);
+        bins.row(c + IVec3::new(-1, dy, dz), c + IVec3::new(1, dy, dz))
+    })
 }
 
 #[cfg(test)]

@@ -1,4 +1,5 @@
-//! The uniform neighbour grid, counting-sorted, with cells split finer along x.
+//! The simulation's neighbour grid: dense over the domain box, counting-sorted, with cells
+//! split finer along x.
 //!
 //! Cells are h × h in y and z but h / [`X_SPLIT`] along x, numbered x-fastest, so one
 //! (y, z) row of cells is one contiguous range of the sorted particles. A neighbourhood
@@ -13,11 +14,11 @@ use glam::Vec3;
 use std::ops::Range;
 
 /// How many times finer the cells are along x than h.
-pub const X_SPLIT: usize = 2;
+const X_SPLIT: usize = 2;
 
 /// A dense grid over the domain box with `cell_start` offsets into the sorted particles.
 #[derive(Clone, Debug)]
-pub struct Grid {
+pub(crate) struct Grid {
     origin: Vec3,
     /// Cell size along y and z (≥ h), metres.
     cell: f32,
@@ -31,7 +32,7 @@ pub struct Grid {
 impl Grid {
     /// A grid covering `[min, max]` (metres) for support radius `cell` ≥ h: cells of
     /// `cell` along y and z and `cell / X_SPLIT` along x.
-    pub fn new(min: Vec3, max: Vec3, cell: f32) -> Self {
+    pub(crate) fn new(min: Vec3, max: Vec3, cell: f32) -> Self {
         let inv_cell = Vec3::new(X_SPLIT as f32 / cell, 1.0 / cell, 1.0 / cell);
         let extent = (max - min) * inv_cell;
         let dims = [0, 1, 2].map(|a| (extent[a].ceil() as usize).max(1));
@@ -44,19 +45,14 @@ impl Grid {
         }
     }
 
-    /// Cells along x, y and z.
-    pub fn dims(&self) -> [usize; 3] {
-        self.dims
-    }
-
     /// Bytes held by the grid.
-    pub fn heap_bytes(&self) -> usize {
+    pub(crate) fn heap_bytes(&self) -> usize {
         self.cell_start.capacity() * 4
     }
 
     /// Integer cell coordinates of `p`, clamped into the grid.
     #[inline]
-    pub fn coords(&self, p: Vec3) -> [usize; 3] {
+    fn coords(&self, p: Vec3) -> [usize; 3] {
         let q = (p - self.origin) * self.inv_cell;
         [
             axis(q.x, self.dims[0]),
@@ -74,7 +70,7 @@ impl Grid {
     /// stable permutation into `perm` (`sorted[k] = old[perm[k]]`), and fills the cell
     /// offsets for the sorted order. Stable, so ties keep their order: deterministic.
     /// `keys` must have one slot per particle.
-    pub fn sort(&mut self, positions: &[Vec3], keys: &mut [u32], perm: &mut Vec<u32>) {
+    pub(crate) fn sort(&mut self, positions: &[Vec3], keys: &mut [u32], perm: &mut Vec<u32>) {
         use rayon::prelude::*;
         let n = positions.len();
         keys.par_iter_mut()
@@ -106,7 +102,12 @@ impl Grid {
     /// `p` (and some beyond it): for each of the 3 × 3 (y, z) rows around `p` that can
     /// reach within h, the run of x cells within reach. `h` must not exceed the cell size.
     #[inline]
-    pub fn for_each_neighbour_row(&self, p: Vec3, h: f32, mut visit: impl FnMut(Range<usize>)) {
+    pub(crate) fn for_each_neighbour_row(
+        &self,
+        p: Vec3,
+        h: f32,
+        mut visit: impl FnMut(Range<usize>),
+    ) {
         let q = p - self.origin;
         let h2 = h * h;
         let (nx, ny, nz) = (self.dims[0], self.dims[1], self.dims[2]);
@@ -144,7 +145,7 @@ impl Grid {
     /// The same ranges as [`Grid::for_each_neighbour_row`], collected: at most 9, as
     /// `(start, end)` pairs in the first `count` entries.
     #[inline]
-    pub fn neighbour_rows(&self, p: Vec3, h: f32) -> ([(u32, u32); 9], usize) {
+    pub(crate) fn neighbour_rows(&self, p: Vec3, h: f32) -> ([(u32, u32); 9], usize) {
         let mut rows = [(0u32, 0u32); 9];
         let mut count = 0;
         self.for_each_neighbour_row(p, h, |r| {
