@@ -1,7 +1,7 @@
 //! The density pass: poly6 density of every particle, building the neighbour lists that
 //! the force pass then reuses.
 
-use super::kernels::Kernels;
+use super::kernels::{Kernels, poly6_cube};
 use super::neighbours::{CHUNK, NeighbourLists};
 use crate::neighbourhood::Grid;
 use glam::Vec3;
@@ -70,10 +70,9 @@ fn scan(grid: &Grid, positions: &[Vec3], i: usize, h: f32, buf: &mut Vec<u32>) -
         );
     }
     // Self contributes (h² − 0)³.
-    let mut sum = h2 * h2 * h2;
+    let mut sum = poly6_cube(h2);
     for &j in &buf[..n] {
-        let q = h2 - (xi - positions[j as usize]).length_squared();
-        sum += q * q * q;
+        sum += poly6_cube(h2 - (xi - positions[j as usize]).length_squared());
     }
     (sum, n)
 }

@@ -6,9 +6,23 @@
 //! viscosity kernel, which is positive everywhere inside the support. The paper (Jiang &
 //! Jiang 2010) names the spiky kernel for viscosity too; its Laplacian changes sign inside
 //! the support and can accelerate particles apart, so we follow Müller instead.
+//!
+//! [`poly6_cube`] is the engine's one poly6: the density pass sums it in m², the surface's
+//! colour field and spray boost in units of h, and each scales the sum by its own
+//! normalisation.
 
 use glam::Vec3;
 use std::f32::consts::PI;
+
+/// The poly6 polynomial w³ of w = h² − r² (m², or 1 − r²/h² in units of h), zero outside
+/// the support (w ≤ 0); the normalisation 315/(64 π h⁹) is the caller's. A comparison
+/// rather than `max`, so loops over it vectorise; for the finite w here they give the same
+/// bits.
+#[inline(always)]
+pub(crate) fn poly6_cube(w: f32) -> f32 {
+    let w = if w > 0.0 { w } else { 0.0 };
+    w * w * w
+}
 
 /// Kernel constants for one support radius.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,11 +60,7 @@ impl Kernels {
     /// poly6 kernel W(r) = 315/(64 π h⁹) (h² − r²)³ for r² < h², else 0; 1/m³.
     #[inline]
     pub fn poly6(&self, r2: f32) -> f32 {
-        if r2 >= self.h2 {
-            return 0.0;
-        }
-        let d = self.h2 - r2;
-        self.poly6_coef * d * d * d
+        self.poly6_coef * poly6_cube(self.h2 - r2)
     }
 
     /// Gradient of the spiky kernel W = 15/(π h⁶)(h − r)³ at offset `d` = x_i − x_j with

@@ -22,6 +22,7 @@ use rayon::prelude::*;
 
 use super::SurfaceError;
 use crate::neighbourhood::CellBins;
+use crate::sim::kernels::poly6_cube;
 // Blocks are the neighbour bins' cells: a block's key is its cell key.
 pub(crate) use crate::neighbourhood::{cell_key as key_of, key_cell as key_block};
 
@@ -101,9 +102,8 @@ fn ceil(x: f32) -> i32 {
 /// axis in units of h. Both the sparse and the dense field call this, in this form, so
 /// their sums are bit-identical.
 #[inline]
-pub fn poly6_term(dx: f32, dy: f32, dz: f32) -> f32 {
-    let w = (1.0 - (dx * dx + (dy * dy + dz * dz))).max(0.0);
-    w * w * w
+pub(crate) fn poly6_term(dx: f32, dy: f32, dz: f32) -> f32 {
+    poly6_cube(1.0 - (dx * dx + (dy * dy + dz * dz)))
 }
 
 /// Finds the blocks each particle reaches (including their halos) and groups particles by
@@ -392,11 +392,8 @@ fn splat(out: &mut [f32], fp: &Footprint, factor: f32, speed: Option<(f32, Wante
                 let mut t = [0.0f32; LANES];
                 for i in 0..LANES {
                     // Same arithmetic as `poly6_term` (a factor or scale of 1 changes no
-                    // bit). The clamp is a comparison, not `max`, so it vectorises (`max`
-                    // must handle NaN); for the finite values here both give the same bits.
-                    let w = 1.0 - (d[i] + yz);
-                    let w = if w > 0.0 { w } else { 0.0 };
-                    let term = w * w * w * factor;
+                    // bit).
+                    let term = poly6_cube(1.0 - (d[i] + yz)) * factor;
                     t[i] = if speed.is_some() { term * scale } else { term };
                 }
                 for (v, t) in v.iter_mut().zip(t) {
