@@ -25,16 +25,16 @@
 //! the dam break at 1 cm: at most +0.23% of the initial energy per frame at tolerance
 //! 0.5%, +0.02% at 0.1%); tests/dfsph.rs bounds it.
 //!
-//! Walls and obstacles enter as Σ_b m W_ib and Σ_b m ∇W_ib ([`WallDensity`]); only the
+//! Walls and obstacles enter as Σ_b m W_ib and Σ_b m ∇W_ib ([`BoundaryModel`]); only the
 //! compression is corrected (κ ≥ 0), so free surfaces feel no pull. Every pass is a gather over fixed
 //! chunks and every residual is summed chunk by chunk in order: the iteration counts, and
 //! so the state, are the same at any thread count.
 
+use super::boundary::BoundaryModel;
 use super::cubic::CubicKernel;
 use super::kernels::Kernels;
 use super::neighbours::{CHUNK, NeighbourLists};
 use super::phases::lap;
-use super::walls::WallDensity;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -94,7 +94,7 @@ pub struct DfsphStats {
 pub struct Dfsph {
     /// The constants.
     pub params: DfsphParams,
-    walls: WallDensity,
+    walls: BoundaryModel,
     /// 1 / D_i, m⁸/kg² (0 for a particle with nothing around it).
     inv_d: Vec<f32>,
     /// Σ_b m ∇W_ib, the solid's Σ_b m_b ∇W_ib, kg/m⁴.
@@ -124,7 +124,7 @@ enum Solve {
 
 impl Dfsph {
     /// A solver for these constants and this solid geometry.
-    pub fn new(params: DfsphParams, walls: WallDensity) -> Self {
+    pub(crate) fn new(params: DfsphParams, walls: BoundaryModel) -> Self {
         Self {
             params,
             walls,
@@ -251,7 +251,7 @@ impl Dfsph {
                         g_sum += g;
                         g2 += g.length_squared();
                     }
-                    let (w_wall, grad_wall, rate) = walls.at_with_rate(xi);
+                    let (w_wall, grad_wall, rate) = walls.at(xi);
                     let gw = grad_wall * p.mass;
                     rho[k] = p.mass * (w_sum + w_wall);
                     wg[k] = gw;

@@ -6,12 +6,13 @@
 //! - `kernels`: poly6, spiky gradient, viscosity Laplacian.
 //! - `density`: the density pass; `muller2003`: the paper's pressure and viscosity forces.
 //! - `dfsph`: Bender & Koschier 2015's incompressible solver, with `cubic` (its kernel and
-//!   the flat-wall integrals) and `walls` (the solid's share of density and pressure).
-//! - `boundary`: walls and obstacles as swept collisions; `emitter`: nozzles.
+//!   the flat-wall integrals).
+//! - `boundary`: `collisions` (walls and obstacles as swept collisions) and `akinci2012`
+//!   (boundary particles: the solid's share of density and pressure); `emitter`: nozzles.
 //! - `simulation`: the frame/substep loop; `report`: health and per-frame reports;
 //!   `phases`: where the wall-clock time goes.
 
-pub mod boundary;
+mod boundary;
 pub mod cubic;
 pub mod density;
 pub mod dfsph;
@@ -24,7 +25,6 @@ pub mod particles;
 pub mod phases;
 pub mod report;
 pub mod simulation;
-pub mod walls;
 
 pub use error::SimError;
 pub use particles::Particles;

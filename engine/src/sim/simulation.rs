@@ -5,7 +5,7 @@
 //! Every pass is a gather per particle over fixed chunks, so the state after N frames is
 //! bit-identical at any thread count.
 
-use super::boundary::Boundary;
+use super::boundary::{Akinci2012, BoundaryModel, Collisions};
 use super::cubic::CubicKernel;
 use super::density::density_pass;
 use super::dfsph::{Dfsph, DfsphParams, DfsphStats};
@@ -17,7 +17,6 @@ use super::neighbours::{CHUNK, NeighbourLists};
 use super::particles::Particles;
 use super::phases::{PhaseTimes, lap};
 use super::report::{FrameReport, Health};
-use super::walls::WallDensity;
 use crate::neighbourhood::Grid;
 use crate::scene::{
     FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
@@ -44,7 +43,7 @@ pub struct Simulation {
     perm: Vec<u32>,
     /// Reorder buffer, then the kicked velocities of the force pass.
     scratch: Vec<Vec3>,
-    boundary: Boundary,
+    boundary: Collisions,
     emitters: Vec<EmitterState>,
     force: ForceParams,
     /// The incompressible solver's state, only for `dfsph` scenes.
@@ -127,7 +126,7 @@ impl Simulation {
             lists: NeighbourLists::default(),
             perm: Vec::new(),
             scratch: Vec::new(),
-            boundary: Boundary::new(min, max, scene.domain.open_top, &scene.obstacles),
+            boundary: Collisions::new(min, max, scene.domain.open_top, &scene.obstacles),
             emitters,
             force,
             dfsph,
@@ -590,7 +589,7 @@ fn new_dfsph(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Dfsph {
         divergence_tolerance: s.divergence_tolerance,
         max_iterations: s.max_iterations,
     };
-    let walls = WallDensity::new(
+    let walls = Akinci2012::new(
         Vec3::from_array(scene.domain.min),
         Vec3::from_array(scene.domain.max),
         scene.domain.open_top,
@@ -598,7 +597,7 @@ fn new_dfsph(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Dfsph {
         fluid.spacing,
         kernel,
     );
-    Dfsph::new(params, walls)
+    Dfsph::new(params, BoundaryModel::Akinci2012(walls))
 }
 
 #[cfg(test)]

@@ -1,41 +1,42 @@
-//! The walls' and obstacles' share of a particle's density and density gradient for
-//! `dfsph`: Akinci et al. 2012 boundary particles, placed on the fluid's own lattice and
-//! generated on the fly instead of stored.
+//! Akinci et al. 2012 ("Versatile rigid-fluid coupling for incompressible SPH", SIGGRAPH
+//! 2012) boundary particles: the walls' and obstacles' share of a particle's density and
+//! density gradient, placed on the fluid's own lattice and generated on the fly instead of
+//! stored.
 //!
 //! The solid is sampled where the fluid's lattice `min + (k + ½) s` would continue: its
 //! points beyond the walls (none above an open top) and inside obstacles (exactly the ones
 //! the initial fill leaves out). Continuing the fill's own lattice matters when the domain
 //! is not a whole number of spacings: the last fluid layer can sit anywhere up to the wall,
-//! and the first boundary layer must still be one spacing beyond it. Each carries the fluid's SPH mass (Akinci's volume
-//! Ψ = ρ0 / Σ W on a regular lattice), so a resting lattice reads ρ0 next to a wall, in an
-//! edge and in a corner exactly as in the bulk: no start-up jolt. Nothing is allocated per
-//! boundary point: a particle within h of a solid scans the ≤ (2h/s + 1)³ lattice points
-//! around it, once per substep; the solves reuse the result. An obstacle thinner than the
-//! spacing may hold no lattice point and then exerts no pressure; the collision pass still
-//! keeps particles out of it.
+//! and the first boundary layer must still be one spacing beyond it. Each carries the
+//! fluid's SPH mass (Akinci's volume Ψ = ρ0 / Σ W on a regular lattice), so a resting
+//! lattice reads ρ0 next to a wall, in an edge and in a corner exactly as in the bulk: no
+//! start-up jolt. Nothing is allocated per boundary point: a particle within h of a solid
+//! scans the ≤ (2h/s + 1)³ lattice points around it, once per substep; the solves reuse
+//! the result. An obstacle thinner than the spacing may hold no lattice point and then
+//! exerts no pressure; the collision pass still keeps particles out of it.
 
-use super::cubic::CubicKernel;
 use crate::scene::Obstacle;
+use crate::sim::cubic::CubicKernel;
 use glam::Vec3;
 
 /// The solid geometry seen by the density and pressure sums.
 #[derive(Clone, Debug)]
-pub struct WallDensity {
+pub(crate) struct Akinci2012 {
     /// Lower domain corner, metres.
-    pub min: Vec3,
+    min: Vec3,
     /// Upper domain corner, metres.
-    pub max: Vec3,
+    max: Vec3,
     /// No ceiling.
-    pub open_top: bool,
+    open_top: bool,
     /// Obstacles at rest.
-    pub obstacles: Vec<Obstacle>,
+    obstacles: Vec<Obstacle>,
     /// Moving obstacles: their boundary points are their t = 0 lattice points carried
     /// along, so a gate at rest against a resting column reads exactly as a still one.
     moving: Vec<MovingSolid>,
     /// Lattice spacing s, metres.
-    pub spacing: f32,
+    spacing: f32,
     /// The density kernel.
-    pub kernel: CubicKernel,
+    kernel: CubicKernel,
 }
 
 /// A moving obstacle and where it is at the time last set.
@@ -53,10 +54,10 @@ struct MovingSolid {
 /// neighbour range, so 2·6 + 1 = 13 suffice; a few spare).
 const MAX_AXIS: usize = 16;
 
-impl WallDensity {
+impl Akinci2012 {
     /// The solid of a domain box and its obstacles (moving ones at their t = 0 place),
     /// sampled on the lattice of spacing `spacing` (metres).
-    pub fn new(
+    pub(crate) fn new(
         min: Vec3,
         max: Vec3,
         open_top: bool,
@@ -84,8 +85,15 @@ impl WallDensity {
         }
     }
 
+    /// The first two values of [`Self::at_with_rate`].
+    #[cfg(test)]
+    fn at(&self, x: Vec3) -> (f32, Vec3) {
+        let (w, g, _) = self.at_with_rate(x);
+        (w, g)
+    }
+
     /// Places the moving obstacles where they are at time `t`, seconds.
-    pub fn set_time(&mut self, t: f64) {
+    pub(crate) fn set_time(&mut self, t: f64) {
         for m in &mut self.moving {
             m.offset = m.shape.displacement(t);
             m.velocity = m.shape.velocity_at(t);
@@ -94,22 +102,16 @@ impl WallDensity {
 
     /// True when some obstacle moves (then [`Self::at_with_rate`]'s third value can be
     /// non-zero).
-    pub fn has_moving(&self) -> bool {
+    pub(crate) fn has_moving(&self) -> bool {
         !self.moving.is_empty()
     }
 
     /// (Σ_b W(x − x_b), Σ_b ∇W(x − x_b)) over the boundary points within h of `x`, in
-    /// 1/m³ and 1/m⁴; the caller multiplies by the boundary mass.
+    /// 1/m³ and 1/m⁴, and Σ_b v_b·∇W(x − x_b) (1/(m³ s)), the moving boundary points'
+    /// share of Dρ/Dt (a still solid's points have v_b = 0); the caller multiplies by the
+    /// boundary mass.
     #[inline]
-    pub fn at(&self, x: Vec3) -> (f32, Vec3) {
-        let (w, g, _) = self.at_with_rate(x);
-        (w, g)
-    }
-
-    /// [`Self::at`] and Σ_b v_b·∇W(x − x_b) (1/(m³ s)), the moving boundary points' share
-    /// of Dρ/Dt (the caller multiplies by the mass): a still solid's points have v_b = 0.
-    #[inline]
-    pub fn at_with_rate(&self, x: Vec3) -> (f32, Vec3, f32) {
+    pub(crate) fn at_with_rate(&self, x: Vec3) -> (f32, Vec3, f32) {
         let (mut w, mut g) = self.still_at(x);
         let mut rate = 0.0f32;
         for m in &self.moving {
@@ -242,8 +244,8 @@ fn gap(o: &Obstacle, x: Vec3) -> f32 {
 mod tests {
     use super::*;
 
-    fn walls(obstacles: Vec<Obstacle>, open_top: bool) -> WallDensity {
-        WallDensity::new(
+    fn walls(obstacles: Vec<Obstacle>, open_top: bool) -> Akinci2012 {
+        Akinci2012::new(
             Vec3::ZERO,
             Vec3::ONE,
             open_top,
@@ -254,7 +256,7 @@ mod tests {
     }
 
     /// Σ W over the fluid lattice points within h of `x` plus the boundary's share.
-    fn total(w: &WallDensity, x: Vec3) -> f32 {
+    fn total(w: &Akinci2012, x: Vec3) -> f32 {
         let s = w.spacing;
         let mut sum = w.at(x).0;
         for i in 0..100 {
@@ -320,8 +322,8 @@ mod moving_tests {
         }
     }
 
-    fn walls(obstacles: Vec<Obstacle>, open_top: bool) -> WallDensity {
-        WallDensity::new(
+    fn walls(obstacles: Vec<Obstacle>, open_top: bool) -> Akinci2012 {
+        Akinci2012::new(
             Vec3::ZERO,
             Vec3::ONE,
             open_top,

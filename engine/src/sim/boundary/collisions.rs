@@ -1,4 +1,5 @@
-//! Solid boundaries: the domain's walls and the scene's obstacles, as collision constraints.
+//! Swept collisions: the domain's walls and the scene's obstacles as collision constraints
+//! on the drift, for every solver.
 //!
 //! A particle's move from `x0` to `x1` is tested as a segment, so it cannot tunnel through
 //! a thin obstacle however large its step: it stops at the first surface it meets and loses
@@ -10,15 +11,15 @@ use glam::Vec3;
 
 /// The solid geometry a simulation collides against.
 #[derive(Clone, Debug)]
-pub struct Boundary {
+pub(crate) struct Collisions {
     /// Lower wall corner, metres.
-    pub min: Vec3,
+    min: Vec3,
     /// Upper wall corner, metres (z ignored when `open_top`).
-    pub max: Vec3,
+    max: Vec3,
     /// No ceiling: fluid may rise above `max.z`.
-    pub open_top: bool,
+    open_top: bool,
     /// Obstacles at their t = 0 place, tested in order.
-    pub obstacles: Vec<Obstacle>,
+    pub(crate) obstacles: Vec<Obstacle>,
     /// Where each obstacle is over the current substep (all zero for still ones).
     placed: Vec<Placement>,
 }
@@ -36,7 +37,7 @@ struct Placement {
 /// keeps f32 rounding from leaving it just inside.
 const SKIN: f32 = 1e-5;
 
-impl Boundary {
+impl Collisions {
     /// The walls of the box `min`–`max` (metres) and `obstacles` (their t = 0 shapes).
     ///
     /// A box flush with (or through) a closed wall is extended a domain size beyond it,
@@ -44,7 +45,7 @@ impl Boundary {
     /// on the box's face plane there, where the segment test cannot see the box, and would
     /// slide between the two. (A gate lifted off the floor is not extended downwards; it
     /// should start below the floor.)
-    pub fn new(min: Vec3, max: Vec3, open_top: bool, obstacles: &[Obstacle]) -> Self {
+    pub(crate) fn new(min: Vec3, max: Vec3, open_top: bool, obstacles: &[Obstacle]) -> Self {
         let margin = (max - min).max_element();
         let obstacles: Vec<Obstacle> = obstacles
             .iter()
@@ -87,7 +88,7 @@ impl Boundary {
 
     /// Sets the substep [t0, t1] (seconds) the next moves span: a moving obstacle sweeps
     /// from where it is at t0 to where it is at t1.
-    pub fn set_substep(&mut self, t0: f64, t1: f64) {
+    pub(crate) fn set_substep(&mut self, t0: f64, t1: f64) {
         for (o, p) in self.obstacles.iter().zip(&mut self.placed) {
             if o.motion().is_some() {
                 *p = Placement {
@@ -105,7 +106,7 @@ impl Boundary {
     /// where the particle's move is the segment `x0 − d(t0) → x1 − d(t1)`: an obstacle that
     /// sweeps over a resting particle pushes it along, however fast it moves.
     #[inline]
-    pub fn collide(&self, x0: Vec3, mut x1: Vec3, mut v: Vec3) -> (Vec3, Vec3) {
+    pub(crate) fn collide(&self, x0: Vec3, mut x1: Vec3, mut v: Vec3) -> (Vec3, Vec3) {
         for (o, pl) in self.obstacles.iter().zip(&self.placed) {
             if let Some((p, n)) = hit_obstacle(o, x0 - pl.start, x1 - pl.end) {
                 x1 = p + pl.end;
@@ -147,7 +148,7 @@ impl Boundary {
 
     /// True when `x` is where no particle may be: outside the walls (above an open top is
     /// allowed) or inside an obstacle (where it is at the end of the last substep set).
-    pub fn is_escaped(&self, x: Vec3) -> bool {
+    pub(crate) fn is_escaped(&self, x: Vec3) -> bool {
         let below = x.cmplt(self.min).any();
         let above = x.x > self.max.x || x.y > self.max.y || (x.z > self.max.z && !self.open_top);
         let nan = !x.is_finite();
@@ -273,8 +274,8 @@ fn hit_ball(c: Vec3, r: f32, x0: Vec3, x1: Vec3) -> Option<(Vec3, Vec3)> {
 mod tests {
     use super::*;
 
-    fn boundary(obstacles: Vec<Obstacle>) -> Boundary {
-        Boundary::new(Vec3::ZERO, Vec3::ONE, false, &obstacles)
+    fn boundary(obstacles: Vec<Obstacle>) -> Collisions {
+        Collisions::new(Vec3::ZERO, Vec3::ONE, false, &obstacles)
     }
 
     #[test]
