@@ -15,19 +15,19 @@
 mod boundary;
 pub mod cubic;
 pub mod density;
-pub mod dfsph;
 pub mod emitter;
 pub mod error;
 pub mod kernels;
-pub mod muller2003;
 pub mod neighbours;
 pub mod particles;
 pub mod phases;
 pub mod report;
 pub mod simulation;
+mod solver;
 
 pub use error::SimError;
 pub use particles::Particles;
 pub use phases::PhaseTimes;
 pub use report::{FrameReport, Health};
 pub use simulation::Simulation;
+pub use solver::DFSPH_REFERENCE_SPEED;

@@ -5,32 +5,21 @@
 //! Every pass is a gather per particle over fixed chunks, so the state after N frames is
 //! bit-identical at any thread count.
 
-use super::boundary::{Akinci2012, BoundaryModel, Collisions};
-use super::cubic::CubicKernel;
+use super::boundary::Collisions;
 use super::density::density_pass;
-use super::dfsph::{Dfsph, DfsphParams, DfsphStats};
 use super::emitter::EmitterState;
 use super::error::SimError;
 use super::kernels::Kernels;
-use super::muller2003::{ForceParams, force_pass};
 use super::neighbours::{CHUNK, NeighbourLists};
 use super::particles::Particles;
 use super::phases::{PhaseTimes, lap};
 use super::report::{FrameReport, Health};
+use super::solver::{Kick, Solver};
 use crate::neighbourhood::Grid;
-use crate::scene::{
-    FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
-};
+use crate::scene::{FluidParams, Limits, Scene, SceneError, ValidScene, fill, validate};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
-
-/// Floor on the speed in `dfsph`'s CFL limit, m/s. The solves predict the density change
-/// linearly; with steps of 10 ms a resting 10 cm tank at 1 cm spacing (v ≈ 0, so no CFL
-/// bound) overshot that prediction and started to slosh at metres per second, while at
-/// 4 ms it stayed at rest. The floor gives λ s / (1 m/s), 4 ms at 1 cm and λ = 0.4, the
-/// same role as SPlisHSPlasH's 5 ms cap on its CFL step, scaled with the resolution.
-pub const DFSPH_REFERENCE_SPEED: f32 = 1.0;
 
 /// A running SPH simulation of one validated scene.
 #[derive(Debug)]
@@ -43,22 +32,20 @@ pub struct Simulation {
     perm: Vec<u32>,
     /// Reorder buffer, then the kicked velocities of the force pass.
     scratch: Vec<Vec3>,
-    boundary: Collisions,
+    collisions: Collisions,
     emitters: Vec<EmitterState>,
-    force: ForceParams,
-    /// The incompressible solver's state, only for `dfsph` scenes.
-    dfsph: Option<Dfsph>,
+    /// Kernels of the density pass that builds the neighbour lists.
+    kernels: Kernels,
+    solver: Solver,
     frame: u64,
     last_max_speed: f32,
     last_max_accel: f32,
     blowup_speed: f32,
     health: Health,
     failed: Option<SimError>,
-    /// What the last `dfsph` substep's solves did.
-    last_solve: DfsphStats,
     /// Wall-clock seconds per substep phase since the start.
     phases: PhaseTimes,
-    /// Particles due from the emitters this substep, before the `dfsph` site check.
+    /// Particles due from the emitters this substep, before the solver's site check.
     due: Vec<(Vec3, Vec3)>,
     /// Due particles the site check dropped since the frame began.
     blocked: u32,
@@ -86,24 +73,6 @@ impl Simulation {
             .map(|e| EmitterState::new(e, fluid.spacing))
             .collect();
         let gravity = Vec3::from_array(scene.gravity);
-        let dfsph = match scene.solver.method {
-            SolverMethod::Muller2003 => None,
-            SolverMethod::Dfsph => Some(new_dfsph(scene, &fluid, gravity)),
-        };
-        let force = ForceParams {
-            kernels: Kernels::new(fluid.kernel_radius),
-            mass: fluid.mass,
-            rest_density: fluid.rest_density,
-            stiffness: fluid.stiffness,
-            viscosity: fluid.viscosity,
-            gravity,
-            surface_tension: fluid.surface_tension,
-            pressure_floor: if fluid.clamp_pressure {
-                0.0
-            } else {
-                f32::NEG_INFINITY
-            },
-        };
         let initial_speed = particles
             .velocity
             .iter()
@@ -126,24 +95,23 @@ impl Simulation {
             lists: NeighbourLists::default(),
             perm: Vec::new(),
             scratch: Vec::new(),
-            boundary: Collisions::new(min, max, scene.domain.open_top, &scene.obstacles),
+            collisions: Collisions::new(min, max, scene.domain.open_top, &scene.obstacles),
             emitters,
-            force,
-            dfsph,
+            kernels: Kernels::new(fluid.kernel_radius),
+            solver: Solver::new(scene, &fluid),
             frame: 0,
             last_max_speed: initial_speed,
             last_max_accel: gravity.length(),
             blowup_speed,
             health: Health::default(),
             failed: None,
-            last_solve: DfsphStats::default(),
             phases: PhaseTimes::default(),
             due: Vec::new(),
             blocked: 0,
             particles,
             valid,
         };
-        if sim.dfsph.is_some() && !sim.emitters.is_empty() {
+        if sim.solver.checks_emission_sites() && !sim.emitters.is_empty() {
             // The emitters' site check reads the grid: sort once now so the first substep
             // sees the initial fluid. The first substep's stable sort then keeps this
             // order, so the state is the same as without it.
@@ -225,7 +193,7 @@ impl Simulation {
             ("neighbour offsets", offsets),
             ("neighbour indices", self.lists.heap_bytes() - offsets),
             ("grid", self.grid.heap_bytes()),
-            ("dfsph", self.dfsph.as_ref().map_or(0, |d| d.heap_bytes())),
+            ("dfsph", self.solver.heap_bytes()),
         ]
     }
 
@@ -235,7 +203,7 @@ impl Simulation {
     ///
     /// `dfsph` has no speed of sound: its CFL limit is λ s / max(v_max, 1 m/s) with s the
     /// particle spacing (as in Bender & Koschier and SPlisHSPlasH), with the same viscous
-    /// and force limits; see [`DFSPH_REFERENCE_SPEED`].
+    /// and force limits; see [`DFSPH_REFERENCE_SPEED`](crate::sim::DFSPH_REFERENCE_SPEED).
     pub fn dt_limit(&self) -> f32 {
         let f = &self.valid.fluid;
         let h = f.kernel_radius;
@@ -248,17 +216,14 @@ impl Simulation {
             (self.frame + 1) as f64 * frame_dt,
         );
         let speed = self
-            .boundary
+            .collisions
             .obstacles
             .iter()
             .filter_map(|o| o.motion())
             .filter(|m| (m.start as f64) < t1 && (m.stop as f64) > t0)
             .map(|m| m.top_speed())
             .fold(self.last_max_speed, f32::max);
-        let mut dt = match self.dfsph {
-            None => cfl * h / (speed + f.stiffness.sqrt()),
-            Some(_) => cfl * f.spacing / speed.max(DFSPH_REFERENCE_SPEED),
-        };
+        let mut dt = self.solver.cfl_limit(f, cfl, speed);
         if f.viscosity > 0.0 {
             dt = dt.min(0.125 * h * h * f.rest_density / f.viscosity);
         }
@@ -296,14 +261,17 @@ impl Simulation {
             }
             let last = n <= 1.0;
             let dt = if last { remaining } else { remaining / n };
-            if let Err(e) = self.substep(t, dt) {
-                self.failed = Some(e.clone());
-                return Err(e);
-            }
+            let kick = match self.substep(t, dt) {
+                Ok(kick) => kick,
+                Err(e) => {
+                    self.failed = Some(e.clone());
+                    return Err(e);
+                }
+            };
             report.substeps += 1;
-            report.density_iterations += self.last_solve.density_iterations;
-            report.divergence_iterations += self.last_solve.divergence_iterations;
-            report.solver_density_error = self.last_solve.density_error;
+            report.density_iterations += kick.density_iterations;
+            report.divergence_iterations += kick.divergence_iterations;
+            report.solver_density_error = kick.density_error;
             report.min_dt = report.min_dt.min(dt as f32);
             t += dt;
             if last {
@@ -326,75 +294,53 @@ impl Simulation {
         }
     }
 
-    fn substep(&mut self, t: f64, dt: f64) -> Result<(), SimError> {
+    /// One substep from `t` to `t + dt` (seconds); returns what the solver's kick did.
+    fn substep(&mut self, t: f64, dt: f64) -> Result<Kick, SimError> {
         // Moving obstacles: the density sums see them where they are at t, the drift sweeps
         // them from there to t + dt.
-        self.boundary.set_substep(t, t + dt);
-        if let Some(d) = &mut self.dfsph {
-            d.set_time(t);
-        }
+        self.collisions.set_substep(t, t + dt);
+        self.solver.set_time(t);
         let mut clock = Instant::now();
         self.emit(t, t + dt);
         self.sort_by_cell();
         self.phases.sort += lap(&mut clock);
         let n = self.particles.len();
         let p = &mut self.particles;
-        let f = &self.force;
         density_pass(
             &self.grid,
             &p.position,
-            &f.kernels,
-            f.mass,
+            &self.kernels,
+            self.valid.fluid.mass,
             &mut self.lists,
             &mut p.density,
         );
         self.scratch.resize(n, Vec3::ZERO);
         self.phases.neighbours += lap(&mut clock);
-        if self.dfsph.is_some() {
-            return self.dfsph_substep(t, dt);
-        }
-        let p = &self.particles;
-        let f = &self.force;
-        let stats = force_pass(
-            f,
-            &p.position,
-            &p.velocity,
-            &p.density,
+        let kick = self.solver.kick(
+            &mut self.particles,
             &self.lists,
             dt as f32,
             &mut self.scratch,
+            &mut self.phases,
         );
-        self.phases.pressure += lap(&mut clock);
-        self.finish_substep(
-            t,
-            dt,
-            stats.non_finite,
-            "acceleration",
-            stats.max_speed2,
-            stats.max_accel2,
-        )
+        self.finish_substep(t, dt, &kick)?;
+        Ok(kick)
     }
 
-    /// The end every solver's substep shares: refuse a non-finite value (`what` names it) or
-    /// a kicked speed past the blow-up bound before anything moves, then drift with the
-    /// kicked velocities in `scratch` and keep the speeds and accelerations for the next
-    /// step's limit.
-    fn finish_substep(
-        &mut self,
-        t: f64,
-        dt: f64,
-        non_finite: Option<usize>,
-        what: &str,
-        max_speed2: f32,
-        max_accel2: f32,
-    ) -> Result<(), SimError> {
-        if let Some(i) = non_finite {
+    /// The end every solver's substep shares: refuse a non-finite value or a kicked speed
+    /// past the blow-up bound before anything moves, then drift with the kicked velocities
+    /// in `scratch` and keep the speeds and accelerations for the next step's limit.
+    fn finish_substep(&mut self, t: f64, dt: f64, kick: &Kick) -> Result<(), SimError> {
+        if let Some(i) = kick.non_finite {
             return Err(self.unstable(
                 t,
-                format!("particle {} got a non-finite {what}", self.particles.id[i]),
+                format!(
+                    "particle {} got a non-finite {}",
+                    self.particles.id[i], kick.quantity
+                ),
             ));
         }
-        let kicked_speed = max_speed2.sqrt();
+        let kicked_speed = kick.max_speed2.sqrt();
         if kicked_speed > self.blowup_speed {
             return Err(self.unstable(
                 t,
@@ -404,50 +350,19 @@ impl Simulation {
                 ),
             ));
         }
-        self.last_max_accel = max_accel2.sqrt();
+        self.last_max_accel = kick.max_accel2.sqrt();
         let clock = Instant::now();
         self.last_max_speed = self.drift(dt as f32);
         self.phases.drift += clock.elapsed().as_secs_f64();
         Ok(())
     }
 
-    /// The `dfsph` half of a substep, after the density pass built the lists: the solves
-    /// turn a copy of the velocities into the kicked velocities the drift moves with.
-    fn dfsph_substep(&mut self, t: f64, dt: f64) -> Result<(), SimError> {
-        let p = &mut self.particles;
-        let solver = self.dfsph.as_mut().expect("dfsph scene");
-        self.scratch.copy_from_slice(&p.velocity);
-        let stats = solver.substep(
-            &p.position,
-            &mut self.scratch,
-            &mut p.density,
-            &self.lists,
-            dt as f32,
-        );
-        self.last_solve = stats;
-        let [factors, divergence, non_pressure, pressure] = stats.seconds;
-        self.phases.factors += factors;
-        self.phases.divergence += divergence;
-        self.phases.non_pressure += non_pressure;
-        self.phases.pressure += pressure;
-        self.finish_substep(
-            t,
-            dt,
-            stats.non_finite,
-            "velocity",
-            stats.max_speed2,
-            stats.max_accel2,
-        )
-    }
-
-    /// Adds the particles the emitters have due in [t, t_end). With `dfsph`, a particle
-    /// whose site already reads more than rest density with it counted ([`Dfsph::density_at`]
-    /// over the particles of the grid rows around it and those placed earlier in this
-    /// substep) is dropped and counted in `blocked`: the density solve cannot take fluid
-    /// forced into fluid that is already incompressible (it answers with speeds past the
-    /// blow-up bound), and a nozzle submerged in a full tank cannot add water either.
-    /// `muller2003` places every particle, as it always has: its soft pressure absorbs the
-    /// overlap.
+    /// Adds the particles the emitters have due in [t, t_end). A particle the solver
+    /// refuses ([`Solver::blocks_site`], over the particles of the grid rows around it and
+    /// those placed earlier in this substep) is dropped and counted in `blocked`: with
+    /// `dfsph`, one whose site already reads more than rest density with it counted (the
+    /// density solve would answer with speeds past the blow-up bound), as from a nozzle
+    /// submerged in a full tank.
     fn emit(&mut self, t: f64, t_end: f64) {
         let mut due = std::mem::take(&mut self.due);
         due.clear();
@@ -458,15 +373,16 @@ impl Simulation {
         let h = self.valid.fluid.kernel_radius;
         let in_grid = self.particles.len();
         for &(x, v) in &due {
-            if let Some(d) = &self.dfsph {
-                let pos = &self.particles.position;
+            let pos = &self.particles.position;
+            let near = || {
                 let mut near: Vec<Vec3> = pos[in_grid..].to_vec();
                 self.grid
                     .for_each_neighbour_row(x, h, |r| near.extend(&pos[r]));
-                if d.density_at(x, near) > rho0 {
-                    self.blocked += 1;
-                    continue;
-                }
+                near
+            };
+            if self.solver.blocks_site(x, rho0, near) {
+                self.blocked += 1;
+                continue;
             }
             let p = &mut self.particles;
             let id = p.id.len() as u32;
@@ -489,9 +405,7 @@ impl Simulation {
         let keys: &mut [u32] = bytemuck::cast_slice_mut(&mut p.density);
         self.grid.sort(&p.position, keys, &mut self.perm);
         let perm = &self.perm;
-        if let Some(d) = &mut self.dfsph {
-            d.permute(perm);
-        }
+        self.solver.permute(perm);
         self.scratch.resize(n, Vec3::ZERO);
         for arr in [&mut p.position, &mut p.velocity] {
             self.scratch
@@ -508,7 +422,7 @@ impl Simulation {
 
     /// x += v' dt with v' the kicked velocity, then collisions; returns the largest speed.
     fn drift(&mut self, dt: f32) -> f32 {
-        let b = &self.boundary;
+        let b = &self.collisions;
         let p = &mut self.particles;
         p.position
             .par_chunks_mut(CHUNK)
@@ -546,7 +460,7 @@ impl Simulation {
                     let v2 = p.velocity[i].length_squared();
                     v2max = v2max.max(v2);
                     ke += 0.5 * mass * v2 as f64;
-                    escaped += self.boundary.is_escaped(p.position[i]) as usize;
+                    escaped += self.collisions.is_escaped(p.position[i]) as usize;
                 }
                 (dev_sum, dev_max, v2max, ke, escaped)
             })
@@ -571,39 +485,10 @@ impl Simulation {
     }
 }
 
-/// The `dfsph` solver for a scene: SPH mass calibrated on the resting lattice, boundary
-/// points on the same lattice.
-fn new_dfsph(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Dfsph {
-    let kernel = CubicKernel::new(fluid.kernel_radius);
-    let s = &scene.solver;
-    let mass = fluid.mass / kernel.lattice_sum(fluid.spacing);
-    let params = DfsphParams {
-        kernel,
-        visc: Kernels::new(fluid.kernel_radius),
-        mass,
-        min_factor: 0.01 * mass * mass * kernel.lattice_grad_sq(fluid.spacing),
-        rest_density: fluid.rest_density,
-        viscosity: fluid.viscosity,
-        gravity,
-        tolerance: s.tolerance,
-        divergence_tolerance: s.divergence_tolerance,
-        max_iterations: s.max_iterations,
-    };
-    let walls = Akinci2012::new(
-        Vec3::from_array(scene.domain.min),
-        Vec3::from_array(scene.domain.max),
-        scene.domain.open_top,
-        &scene.obstacles,
-        fluid.spacing,
-        kernel,
-    );
-    Dfsph::new(params, BoundaryModel::Akinci2012(walls))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::preset;
+    use crate::scene::{SolverMethod, preset};
 
     fn dam_break() -> Simulation {
         Simulation::from_scene(&preset("dam_break").unwrap(), &Limits::default()).unwrap()

@@ -10,41 +10,110 @@
 //! The pass writes the kicked velocity v + a dt into a separate buffer (neighbours still
 //! read the old velocities) and reports the largest acceleration for the next step's limit.
 
-use super::kernels::Kernels;
-use super::neighbours::{CHUNK, NeighbourLists};
+use super::Kick;
+use crate::scene::FluidParams;
+use crate::sim::kernels::Kernels;
+use crate::sim::neighbours::{CHUNK, NeighbourLists};
+use crate::sim::particles::Particles;
+use crate::sim::phases::PhaseTimes;
 use glam::Vec3;
 use rayon::prelude::*;
+use std::time::Instant;
+
+/// The solver: its constants only, as the force pass keeps nothing between substeps.
+#[derive(Clone, Debug)]
+pub(crate) struct Muller2003 {
+    params: ForceParams,
+}
+
+impl Muller2003 {
+    /// The solver for resolved fluid parameters and gravity (m/s²).
+    pub(crate) fn new(fluid: &FluidParams, gravity: Vec3) -> Self {
+        let params = ForceParams {
+            kernels: Kernels::new(fluid.kernel_radius),
+            mass: fluid.mass,
+            rest_density: fluid.rest_density,
+            stiffness: fluid.stiffness,
+            viscosity: fluid.viscosity,
+            gravity,
+            surface_tension: fluid.surface_tension,
+            pressure_floor: if fluid.clamp_pressure {
+                0.0
+            } else {
+                f32::NEG_INFINITY
+            },
+        };
+        Self { params }
+    }
+
+    /// The CFL limit λ h / (v_max + c), seconds, for the largest speed `speed` (m/s), with
+    /// c = √k the speed of sound of the state equation.
+    pub(crate) fn cfl_limit(&self, fluid: &FluidParams, cfl: f32, speed: f32) -> f32 {
+        cfl * fluid.kernel_radius / (speed + fluid.stiffness.sqrt())
+    }
+
+    /// The kick of one substep, on the density and neighbour lists of the density pass:
+    /// writes v + a dt into `kicked` (m/s) and adds the force pass's wall-clock seconds to
+    /// `phases.pressure`.
+    pub(crate) fn kick(
+        &self,
+        p: &Particles,
+        lists: &NeighbourLists,
+        dt: f32,
+        kicked: &mut [Vec3],
+        phases: &mut PhaseTimes,
+    ) -> Kick {
+        let clock = Instant::now();
+        let stats = force_pass(
+            &self.params,
+            &p.position,
+            &p.velocity,
+            &p.density,
+            lists,
+            dt,
+            kicked,
+        );
+        phases.pressure += clock.elapsed().as_secs_f64();
+        Kick {
+            non_finite: stats.non_finite,
+            quantity: "acceleration",
+            max_speed2: stats.max_speed2,
+            max_accel2: stats.max_accel2,
+            ..Kick::default()
+        }
+    }
+}
 
 /// Constants of the force pass.
 #[derive(Clone, Copy, Debug)]
-pub struct ForceParams {
+struct ForceParams {
     /// Kernels for the support radius.
-    pub kernels: Kernels,
+    kernels: Kernels,
     /// Particle mass, kg.
-    pub mass: f32,
+    mass: f32,
     /// Rest density ρ0, kg/m³.
-    pub rest_density: f32,
+    rest_density: f32,
     /// Stiffness k, m²/s².
-    pub stiffness: f32,
+    stiffness: f32,
     /// Dynamic viscosity μ, Pa·s.
-    pub viscosity: f32,
+    viscosity: f32,
     /// Gravity, m/s².
-    pub gravity: Vec3,
+    gravity: Vec3,
     /// Surface tension σ, N/m.
-    pub surface_tension: Option<f32>,
+    surface_tension: Option<f32>,
     /// Lowest pressure, Pa: 0 when clamped, −∞ for the paper's state equation.
-    pub pressure_floor: f32,
+    pressure_floor: f32,
 }
 
 /// What the force pass saw.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ForceStats {
+struct ForceStats {
     /// Largest |a|², m²/s⁴.
-    pub max_accel2: f32,
+    max_accel2: f32,
     /// Largest |v + a dt|², m²/s², before any collision.
-    pub max_speed2: f32,
+    max_speed2: f32,
     /// A particle whose acceleration or new velocity was not finite, if any.
-    pub non_finite: Option<usize>,
+    non_finite: Option<usize>,
 }
 
 impl ForceStats {
@@ -61,7 +130,7 @@ impl ForceStats {
 }
 
 /// Computes every particle's acceleration and writes `v + a dt` into `v_out` (m/s).
-pub fn force_pass(
+fn force_pass(
     params: &ForceParams,
     positions: &[Vec3],
     velocities: &[Vec3],

@@ -25,75 +25,92 @@
 //! the dam break at 1 cm: at most +0.23% of the initial energy per frame at tolerance
 //! 0.5%, +0.02% at 0.1%); tests/dfsph.rs bounds it.
 //!
-//! Walls and obstacles enter as Σ_b m W_ib and Σ_b m ∇W_ib ([`BoundaryModel`]); only the
-//! compression is corrected (κ ≥ 0), so free surfaces feel no pull. Every pass is a gather over fixed
-//! chunks and every residual is summed chunk by chunk in order: the iteration counts, and
-//! so the state, are the same at any thread count.
+//! Walls and obstacles enter as Σ_b m W_ib and Σ_b m ∇W_ib (a [`BoundaryModel`], Akinci
+//! et al. 2012 boundary particles); only the compression is corrected (κ ≥ 0), so free
+//! surfaces feel no pull. Every pass is a gather over fixed chunks and every residual is
+//! summed chunk by chunk in order: the iteration counts, and so the state, are the same at
+//! any thread count.
+//!
+//! Files: this one holds the solver's state, its density and factor pass and the
+//! non-pressure forces; `solve` the two iterative solves.
 
-use super::boundary::BoundaryModel;
-use super::cubic::CubicKernel;
-use super::kernels::Kernels;
-use super::neighbours::{CHUNK, NeighbourLists};
-use super::phases::lap;
+mod solve;
+
+use super::Kick;
+use crate::scene::{FluidParams, Scene};
+use crate::sim::boundary::{Akinci2012, BoundaryModel};
+use crate::sim::cubic::CubicKernel;
+use crate::sim::kernels::Kernels;
+use crate::sim::neighbours::{CHUNK, NeighbourLists};
+use crate::sim::particles::Particles;
+use crate::sim::phases::{PhaseTimes, lap};
 use glam::Vec3;
 use rayon::prelude::*;
+use solve::Solve;
 use std::time::Instant;
+
+/// Floor on the speed in `dfsph`'s CFL limit, m/s. The solves predict the density change
+/// linearly; with steps of 10 ms a resting 10 cm tank at 1 cm spacing (v ≈ 0, so no CFL
+/// bound) overshot that prediction and started to slosh at metres per second, while at
+/// 4 ms it stayed at rest. The floor gives λ s / (1 m/s), 4 ms at 1 cm and λ = 0.4, the
+/// same role as SPlisHSPlasH's 5 ms cap on its CFL step, scaled with the resolution.
+pub const DFSPH_REFERENCE_SPEED: f32 = 1.0;
 
 /// Constants of the solver.
 #[derive(Clone, Debug)]
-pub struct DfsphParams {
+struct DfsphParams {
     /// Density and pressure kernel.
-    pub kernel: CubicKernel,
+    kernel: CubicKernel,
     /// Kernels for the viscosity Laplacian (Müller's, as in `muller2003`).
-    pub visc: Kernels,
+    visc: Kernels,
     /// Mass in the SPH sums, kg: the particle mass over the resting lattice's kernel sum,
     /// so a resting lattice reads exactly ρ0.
-    pub mass: f32,
+    mass: f32,
     /// Rest density ρ0, kg/m³.
-    pub rest_density: f32,
+    rest_density: f32,
     /// Dynamic viscosity μ, Pa·s.
-    pub viscosity: f32,
+    viscosity: f32,
     /// Gravity, m/s².
-    pub gravity: Vec3,
+    gravity: Vec3,
     /// Mean compression the density solve stops at, dimensionless.
-    pub tolerance: f32,
+    tolerance: f32,
     /// Mean per-step density change the divergence solve stops at, dimensionless.
-    pub divergence_tolerance: f32,
+    divergence_tolerance: f32,
     /// Most iterations of each solve per substep.
-    pub max_iterations: u32,
+    max_iterations: u32,
     /// Smallest D a particle may be corrected with, (kg/m⁴)²: 1% of a resting particle's.
     /// A spray particle with one close partner has D → 0 while its predicted compression
     /// does not vanish, and 1/D would fling the pair apart at thousands of m/s; such a
     /// particle gets no pressure (the collision pass and its neighbours' pressures still
     /// act on it).
-    pub min_factor: f32,
+    min_factor: f32,
 }
 
 /// What one substep's solves did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct DfsphStats {
+struct DfsphStats {
     /// Constant-density iterations.
-    pub density_iterations: u32,
+    density_iterations: u32,
     /// Divergence-free iterations.
-    pub divergence_iterations: u32,
+    divergence_iterations: u32,
     /// Mean predicted compression left after the density solve, dimensionless.
-    pub density_error: f32,
+    density_error: f32,
     /// Largest non-pressure |a|², m²/s⁴.
-    pub max_accel2: f32,
+    max_accel2: f32,
     /// Largest |v|² after the solves, m²/s².
-    pub max_speed2: f32,
+    max_speed2: f32,
     /// A particle whose velocity became non-finite, if any.
-    pub non_finite: Option<usize>,
+    non_finite: Option<usize>,
     /// Wall-clock seconds of the density + factors pass, the divergence solve, gravity +
     /// viscosity, and the density solve.
-    pub seconds: [f64; 4],
+    seconds: [f64; 4],
 }
 
 /// Solver state: per-particle factors and the warm-start pressures.
 #[derive(Clone, Debug)]
-pub struct Dfsph {
+pub(crate) struct Dfsph {
     /// The constants.
-    pub params: DfsphParams,
+    params: DfsphParams,
     walls: BoundaryModel,
     /// 1 / D_i, m⁸/kg² (0 for a particle with nothing around it).
     inv_d: Vec<f32>,
@@ -115,16 +132,38 @@ pub struct Dfsph {
     grads: Vec<Vec<Vec3>>,
 }
 
-/// Which solve a residual pass serves.
-#[derive(Clone, Copy, PartialEq)]
-enum Solve {
-    Divergence,
-    Density,
-}
-
 impl Dfsph {
+    /// The solver for a scene: SPH mass calibrated on the resting lattice, Akinci et al.
+    /// 2012 boundary particles on the same lattice.
+    pub(crate) fn for_scene(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Self {
+        let kernel = CubicKernel::new(fluid.kernel_radius);
+        let s = &scene.solver;
+        let mass = fluid.mass / kernel.lattice_sum(fluid.spacing);
+        let params = DfsphParams {
+            kernel,
+            visc: Kernels::new(fluid.kernel_radius),
+            mass,
+            min_factor: 0.01 * mass * mass * kernel.lattice_grad_sq(fluid.spacing),
+            rest_density: fluid.rest_density,
+            viscosity: fluid.viscosity,
+            gravity,
+            tolerance: s.tolerance,
+            divergence_tolerance: s.divergence_tolerance,
+            max_iterations: s.max_iterations,
+        };
+        let walls = Akinci2012::new(
+            Vec3::from_array(scene.domain.min),
+            Vec3::from_array(scene.domain.max),
+            scene.domain.open_top,
+            &scene.obstacles,
+            fluid.spacing,
+            kernel,
+        );
+        Self::new(params, BoundaryModel::Akinci2012(walls))
+    }
+
     /// A solver for these constants and this solid geometry.
-    pub(crate) fn new(params: DfsphParams, walls: BoundaryModel) -> Self {
+    fn new(params: DfsphParams, walls: BoundaryModel) -> Self {
         Self {
             params,
             walls,
@@ -140,14 +179,21 @@ impl Dfsph {
         }
     }
 
+    /// The CFL limit λ s / max(v_max, [`DFSPH_REFERENCE_SPEED`]), seconds, for the largest
+    /// speed `speed` (m/s), with s the particle spacing (as in Bender & Koschier and
+    /// SPlisHSPlasH): `dfsph` has no speed of sound.
+    pub(crate) fn cfl_limit(&self, fluid: &FluidParams, cfl: f32, speed: f32) -> f32 {
+        cfl * fluid.spacing / speed.max(DFSPH_REFERENCE_SPEED)
+    }
+
     /// Places moving obstacles where they are at time `t`, seconds (before a substep).
-    pub fn set_time(&mut self, t: f64) {
+    pub(crate) fn set_time(&mut self, t: f64) {
         self.walls.set_time(t);
     }
 
     /// Reorders the warm-start pressures after the cell sort (`sorted[k] = old[perm[k]]`);
     /// particles emitted since the last substep start at zero.
-    pub fn permute(&mut self, perm: &[u32]) {
+    pub(crate) fn permute(&mut self, perm: &[u32]) {
         for arr in [&mut self.warm_density, &mut self.warm_divergence] {
             arr.resize(perm.len(), 0.0);
             self.gather.clear();
@@ -158,14 +204,14 @@ impl Dfsph {
 
     /// The density a particle placed at `x` would read, kg/m³: itself, the fluid particles
     /// at `near` (positions, metres; those beyond h add nothing) and the solid's share.
-    pub fn density_at(&self, x: Vec3, near: impl IntoIterator<Item = Vec3>) -> f32 {
+    pub(crate) fn density_at(&self, x: Vec3, near: impl IntoIterator<Item = Vec3>) -> f32 {
         let k = &self.params.kernel;
         let fluid: f32 = near.into_iter().map(|y| k.w((x - y).length())).sum();
         self.params.mass * (k.w(0.0) + fluid + self.walls.at(x).0)
     }
 
     /// Bytes of heap the solver holds.
-    pub fn heap_bytes(&self) -> usize {
+    pub(crate) fn heap_bytes(&self) -> usize {
         4 * (self.inv_d.capacity()
             + self.wall_rate.capacity()
             + self.kr.capacity()
@@ -176,9 +222,39 @@ impl Dfsph {
             + 12 * self.grads.iter().map(Vec::capacity).sum::<usize>()
     }
 
+    /// The kick of one substep, on the neighbour lists of the density pass: rewrites the
+    /// particles' density (kg/m³) and writes the divergence-free, density-corrected
+    /// velocities to drift with into `kicked` (m/s), adding the solves' wall-clock seconds
+    /// to `phases`.
+    pub(crate) fn kick(
+        &mut self,
+        p: &mut Particles,
+        lists: &NeighbourLists,
+        dt: f32,
+        kicked: &mut [Vec3],
+        phases: &mut PhaseTimes,
+    ) -> Kick {
+        kicked.copy_from_slice(&p.velocity);
+        let stats = self.substep(&p.position, kicked, &mut p.density, lists, dt);
+        let [factors, divergence, non_pressure, pressure] = stats.seconds;
+        phases.factors += factors;
+        phases.divergence += divergence;
+        phases.non_pressure += non_pressure;
+        phases.pressure += pressure;
+        Kick {
+            non_finite: stats.non_finite,
+            quantity: "velocity",
+            max_speed2: stats.max_speed2,
+            max_accel2: stats.max_accel2,
+            density_iterations: stats.density_iterations,
+            divergence_iterations: stats.divergence_iterations,
+            density_error: stats.density_error,
+        }
+    }
+
     /// One substep's solves: rewrites `density` (kg/m³) and turns `v` (m/s) into the
     /// divergence-free, density-corrected velocity to drift with.
-    pub fn substep(
+    fn substep(
         &mut self,
         positions: &[Vec3],
         v: &mut [Vec3],
@@ -264,81 +340,6 @@ impl Dfsph {
             });
     }
 
-    /// Iterates one solve to `tol` (or the cap); returns (iterations, final mean error).
-    #[allow(clippy::too_many_arguments)]
-    fn solve(
-        &mut self,
-        which: Solve,
-        x: &[Vec3],
-        v: &mut [Vec3],
-        density: &[f32],
-        lists: &NeighbourLists,
-        dt: f32,
-        tol: f32,
-    ) -> (u32, f32) {
-        let n = x.len();
-        let min_iterations = if which == Solve::Density { 2 } else { 1 };
-        let warm = match which {
-            Solve::Density => &mut self.warm_density,
-            Solve::Divergence => &mut self.warm_divergence,
-        };
-        warm.resize(n, 0.0);
-        // Warm start only where the solve has work now (as SPlisHSPlasH does): half the
-        // last pressure pushed on a particle that is no longer compressed (one leaving
-        // the bulk, the tip of a splash) would push it apart for nothing.
-        residual(
-            &self.params,
-            which,
-            &self.grads,
-            v,
-            density,
-            lists,
-            &self.inv_d,
-            &self.wall_grad,
-            &self.wall_rate,
-            dt,
-            &mut self.kr,
-        );
-        let warm = match which {
-            Solve::Density => &mut self.warm_density,
-            Solve::Divergence => &mut self.warm_divergence,
-        };
-        for (w, &k) in warm.iter_mut().zip(&self.kr) {
-            *w = if k > 0.0 { 0.5 * *w } else { 0.0 };
-        }
-        let warm: &[f32] = warm;
-        apply(&self.grads, v, lists, warm, &self.wall_grad, dt);
-        let mut iterations = 0;
-        loop {
-            let err = residual(
-                &self.params,
-                which,
-                &self.grads,
-                v,
-                density,
-                lists,
-                &self.inv_d,
-                &self.wall_grad,
-                &self.wall_rate,
-                dt,
-                &mut self.kr,
-            );
-            if (err <= tol && iterations >= min_iterations)
-                || iterations >= self.params.max_iterations
-                || n == 0
-            {
-                return (iterations, err);
-            }
-            apply(&self.grads, v, lists, &self.kr, &self.wall_grad, dt);
-            let warm = match which {
-                Solve::Density => &mut self.warm_density,
-                Solve::Divergence => &mut self.warm_divergence,
-            };
-            warm.iter_mut().zip(&self.kr).for_each(|(w, k)| *w += k);
-            iterations += 1;
-        }
-    }
-
     /// v ← v + dt (g + μ/ρ_i Σ m (v_j − v_i)/ρ_j ∇²W); returns the largest |a|².
     fn non_pressure(
         &mut self,
@@ -382,103 +383,4 @@ impl Dfsph {
         v.copy_from_slice(&self.v_tmp);
         a2
     }
-}
-
-/// Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + Σ_b m (v_i − v_b)·∇W_ib, kg/(m³ s), with `grads`
-/// the stored m ∇W_ij of i's neighbours, `wall_grad` Σ_b m ∇W_ib and `wall_rate`
-/// Σ_b m v_b·∇W_ib (zero for a solid at rest).
-#[inline(always)]
-fn density_rate(
-    i: usize,
-    neighbours: &[u32],
-    grads: &[Vec3],
-    v: &[Vec3],
-    wall_grad: Vec3,
-    wall_rate: f32,
-) -> f32 {
-    let vi = v[i];
-    let mut acc = vi.dot(wall_grad) - wall_rate;
-    for (&j, g) in neighbours.iter().zip(grads) {
-        acc += (vi - v[j as usize]).dot(*g);
-    }
-    acc
-}
-
-/// Writes κ_i/ρ_i for the next velocity update into `kr` and returns the mean error the
-/// solve is measured by.
-#[allow(clippy::too_many_arguments)]
-fn residual(
-    p: &DfsphParams,
-    which: Solve,
-    grads: &[Vec<Vec3>],
-    v: &[Vec3],
-    density: &[f32],
-    lists: &NeighbourLists,
-    inv_d: &[f32],
-    wall_grad: &[Vec3],
-    wall_rate: &[f32],
-    dt: f32,
-    kr: &mut Vec<f32>,
-) -> f32 {
-    kr.resize(v.len(), 0.0);
-    let rho0 = p.rest_density;
-    let sum: f64 = kr
-        .par_chunks_mut(CHUNK)
-        .zip(lists.chunks.par_iter())
-        .zip(grads.par_iter())
-        .enumerate()
-        .map(|(c, ((out, list), g))| {
-            let mut s = 0.0f64;
-            for (k, o) in out.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let range = list.offsets[k] as usize..list.offsets[k + 1] as usize;
-                let moving = wall_rate.get(i).copied().unwrap_or(0.0);
-                let rate = density_rate(i, list.of(k), &g[range], v, wall_grad[i], moving);
-                let (err, kappa) = match which {
-                    Solve::Divergence => {
-                        let e = rate.max(0.0);
-                        (e * dt, e * inv_d[i] / dt)
-                    }
-                    Solve::Density => {
-                        let e = (density[i] + dt * rate - rho0).max(0.0);
-                        (e, e * inv_d[i] / (dt * dt))
-                    }
-                };
-                *o = kappa;
-                s += err as f64;
-            }
-            s
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .sum();
-    (sum / v.len().max(1) as f64 / rho0 as f64) as f32
-}
-
-/// v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib).
-#[allow(clippy::too_many_arguments)]
-fn apply(
-    grads: &[Vec<Vec3>],
-    v: &mut [Vec3],
-    lists: &NeighbourLists,
-    kr: &[f32],
-    wall_grad: &[Vec3],
-    dt: f32,
-) {
-    v.par_chunks_mut(CHUNK)
-        .zip(lists.chunks.par_iter())
-        .zip(grads.par_iter())
-        .enumerate()
-        .for_each(|(c, ((vs, list), g))| {
-            for (k, vi) in vs.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let ki = kr[i];
-                let range = list.offsets[k] as usize..list.offsets[k + 1] as usize;
-                let mut acc = Vec3::ZERO;
-                for (&j, gij) in list.of(k).iter().zip(&g[range]) {
-                    acc += *gij * (ki + kr[j as usize]);
-                }
-                *vi -= (acc + wall_grad[i] * ki) * dt;
-            }
-        });
 }
