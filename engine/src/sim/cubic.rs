@@ -10,9 +10,9 @@ use std::f32::consts::PI;
 
 /// The cubic spline with support radius h (metres), W(q) with q = r / h.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CubicKernel {
+pub(crate) struct CubicKernel {
     /// Support radius h, metres.
-    pub h: f32,
+    pub(crate) h: f32,
     /// Normalisation 8 / (π h³), 1/m³.
     sigma: f32,
     /// Gradient factor 6 σ / h, 1/m⁴.
@@ -21,7 +21,7 @@ pub struct CubicKernel {
 
 impl CubicKernel {
     /// The kernel for support radius `h` > 0, metres.
-    pub fn new(h: f32) -> Self {
+    pub(crate) fn new(h: f32) -> Self {
         let sigma = 8.0 / (PI * h * h * h);
         Self {
             h,
@@ -32,7 +32,7 @@ impl CubicKernel {
 
     /// W(r), 1/m³: σ (6 (q³ − q²) + 1) for q ≤ ½, σ 2 (1 − q)³ for q ≤ 1, else 0.
     #[inline]
-    pub fn w(&self, r: f32) -> f32 {
+    pub(crate) fn w(&self, r: f32) -> f32 {
         let q = r / self.h;
         if q <= 0.5 {
             self.sigma * (6.0 * (q * q * q - q * q) + 1.0)
@@ -46,7 +46,7 @@ impl CubicKernel {
 
     /// ∇W at offset `d` = x_i − x_j with length `r`, 1/m⁴; zero at r = 0 and beyond h.
     #[inline]
-    pub fn grad(&self, d: Vec3, r: f32) -> Vec3 {
+    pub(crate) fn grad(&self, d: Vec3, r: f32) -> Vec3 {
         let q = r / self.h;
         if r <= 1e-9 * self.h || q > 1.0 {
             return Vec3::ZERO;
@@ -64,7 +64,7 @@ impl CubicKernel {
     /// inside a resting lattice reads as ρ/ρ0. The discrete sum is not exactly 1 (≈1.01 at
     /// h = 2 s), and DFSPH would push the whole fluid apart by that much, so the solver
     /// divides its SPH sums by this factor.
-    pub fn lattice_sum(&self, s: f32) -> f32 {
+    pub(crate) fn lattice_sum(&self, s: f32) -> f32 {
         let n = (self.h / s).ceil() as i32;
         let mut sum = 0.0f64;
         for x in -n..=n {
@@ -80,7 +80,7 @@ impl CubicKernel {
 
     /// Σ |∇W(k s)|² over the integer lattice of spacing `s` (metres), 1/m⁸: the scale of
     /// DFSPH's factor D for a resting particle (times the mass squared).
-    pub fn lattice_grad_sq(&self, s: f32) -> f32 {
+    pub(crate) fn lattice_grad_sq(&self, s: f32) -> f32 {
         let n = (self.h / s).ceil() as i32;
         let mut sum = 0.0f64;
         for x in -n..=n {

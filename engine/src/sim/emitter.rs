@@ -11,7 +11,7 @@ use glam::Vec3;
 
 /// The running state of one emitter.
 #[derive(Clone, Debug)]
-pub struct EmitterState {
+pub(crate) struct EmitterState {
     origin: Vec3,
     direction: Vec3,
     speed: f32,
@@ -28,7 +28,7 @@ pub struct EmitterState {
 
 impl EmitterState {
     /// The state of a validated emitter for particle spacing `spacing` (metres).
-    pub fn new(e: &Emitter, spacing: f32) -> Self {
+    pub(crate) fn new(e: &Emitter, spacing: f32) -> Self {
         let direction = Vec3::from_array(e.direction).normalize();
         let rate = e.rate.unwrap_or_else(|| natural_emitter_rate(e, spacing)) as f64;
         let n = ((std::f32::consts::PI * e.radius * e.radius) / (spacing * spacing))
@@ -57,14 +57,9 @@ impl EmitterState {
         }
     }
 
-    /// Particles still to come.
-    pub fn remaining(&self) -> u64 {
-        self.total - self.emitted
-    }
-
     /// Emits every particle due by `t_end` (seconds), given the step starts at `t`:
     /// calls `spawn(position, velocity)` for each in order.
-    pub fn emit(&mut self, t: f64, t_end: f64, mut spawn: impl FnMut(Vec3, Vec3)) {
+    pub(crate) fn emit(&mut self, t: f64, t_end: f64, mut spawn: impl FnMut(Vec3, Vec3)) {
         if t_end <= self.start {
             return;
         }

@@ -7,6 +7,8 @@
 //! Jiang 2010) names the spiky kernel for viscosity too; its Laplacian changes sign inside
 //! the support and can accelerate particles apart, so we follow Müller instead.
 //!
+//! The passes apply the coefficients inline; the closed forms `Kernels::poly6`,
+//! `spiky_grad` and `viscosity_laplacian` are what the tests integrate and differentiate.
 //! [`poly6_cube`] is the engine's one poly6: the density pass sums it in m², the surface's
 //! colour field and spray boost in units of h, and each scales the sum by its own
 //! normalisation.
@@ -26,24 +28,24 @@ pub(crate) fn poly6_cube(w: f32) -> f32 {
 
 /// Kernel constants for one support radius.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Kernels {
+pub(crate) struct Kernels {
     /// Support radius h, metres.
-    pub h: f32,
+    pub(crate) h: f32,
     /// h², m².
-    pub h2: f32,
+    pub(crate) h2: f32,
     /// poly6 normalisation 315 / (64 π h⁹), 1/m⁹.
-    pub poly6_coef: f32,
+    pub(crate) poly6_coef: f32,
     /// Spiky gradient magnitude factor 45 / (π h⁶), 1/m⁶.
-    pub spiky_grad_coef: f32,
+    pub(crate) spiky_grad_coef: f32,
     /// Viscosity Laplacian factor 45 / (π h⁶), 1/m⁶.
-    pub visc_lap_coef: f32,
+    pub(crate) visc_lap_coef: f32,
     /// poly6 gradient and Laplacian factor 945 / (32 π h⁹), 1/m⁹.
-    pub poly6_grad_coef: f32,
+    pub(crate) poly6_grad_coef: f32,
 }
 
 impl Kernels {
     /// Kernels for support radius `h` in metres (must be positive).
-    pub fn new(h: f32) -> Self {
+    pub(crate) fn new(h: f32) -> Self {
         let h2 = h * h;
         let h6 = h2 * h2 * h2;
         let h9 = h6 * h2 * h;
@@ -58,15 +60,15 @@ impl Kernels {
     }
 
     /// poly6 kernel W(r) = 315/(64 π h⁹) (h² − r²)³ for r² < h², else 0; 1/m³.
-    #[inline]
-    pub fn poly6(&self, r2: f32) -> f32 {
+    #[cfg(test)]
+    pub(crate) fn poly6(&self, r2: f32) -> f32 {
         self.poly6_coef * poly6_cube(self.h2 - r2)
     }
 
     /// Gradient of the spiky kernel W = 15/(π h⁶)(h − r)³ at offset `d` = x_i − x_j with
     /// length `r` > 0: −45/(π h⁶) (h − r)² d/r; 1/m⁴. Zero at and beyond h.
-    #[inline]
-    pub fn spiky_grad(&self, d: Vec3, r: f32) -> Vec3 {
+    #[cfg(test)]
+    pub(crate) fn spiky_grad(&self, d: Vec3, r: f32) -> Vec3 {
         if r >= self.h || r <= 0.0 {
             return Vec3::ZERO;
         }
@@ -75,8 +77,8 @@ impl Kernels {
     }
 
     /// Laplacian of Müller's viscosity kernel: 45/(π h⁶) (h − r) for r < h, else 0; 1/m⁵.
-    #[inline]
-    pub fn viscosity_laplacian(&self, r: f32) -> f32 {
+    #[cfg(test)]
+    pub(crate) fn viscosity_laplacian(&self, r: f32) -> f32 {
         if r >= self.h {
             return 0.0;
         }
@@ -85,7 +87,7 @@ impl Kernels {
 
     /// Gradient of poly6 at offset `d` with |d|² = `r2`: −945/(32 π h⁹) (h² − r²)² d; 1/m⁴.
     #[inline]
-    pub fn poly6_grad(&self, d: Vec3, r2: f32) -> Vec3 {
+    pub(crate) fn poly6_grad(&self, d: Vec3, r2: f32) -> Vec3 {
         if r2 >= self.h2 {
             return Vec3::ZERO;
         }
@@ -95,7 +97,7 @@ impl Kernels {
 
     /// Laplacian of poly6: −945/(32 π h⁹) (h² − r²)(3h² − 7r²); 1/m⁵.
     #[inline]
-    pub fn poly6_laplacian(&self, r2: f32) -> f32 {
+    pub(crate) fn poly6_laplacian(&self, r2: f32) -> f32 {
         if r2 >= self.h2 {
             return 0.0;
         }

@@ -1,28 +1,37 @@
-//! The SPH simulation: particles, neighbour grid, kernels, solvers and boundaries.
+//! The SPH simulation: a validated scene in, particles stepped frame by frame.
 //!
-//! - `particles`: structure-of-arrays particle storage.
-//! - `neighbours`: per-particle lists (built on the shared `neighbourhood` grid) and the
-//!   naive O(n²) reference search.
-//! - `kernels`: poly6, spiky gradient, viscosity Laplacian.
-//! - `density`: the density pass; `muller2003`: the paper's pressure and viscosity forces.
-//! - `dfsph`: Bender & Koschier 2015's incompressible solver, with `cubic` (its kernel and
-//!   the flat-wall integrals).
-//! - `boundary`: `collisions` (walls and obstacles as swept collisions) and `akinci2012`
-//!   (boundary particles: the solid's share of density and pressure); `emitter`: nozzles.
-//! - `simulation`: the frame/substep loop; `report`: health and per-frame reports;
-//!   `phases`: where the wall-clock time goes.
+//! [`Simulation`] is the entry point: [`Simulation::from_scene`], then
+//! [`Simulation::step_frame`] per frame, reading [`Simulation::particles`] and the
+//! [`FrameReport`] each frame returns.
+//!
+//! # Layout
+//!
+//! - `simulation`: the frame and substep loop shared by every solver: emit, sort by cell,
+//!   density pass, the solver's kick, drift with collisions; `particles`: the
+//!   structure-of-arrays state, owned by the simulation.
+//! - `solver`: one module per paper behind the `Solver` enum: `muller2003` (Müller,
+//!   Charypar & Gross 2003) and `dfsph/` (Bender & Koschier 2015).
+//! - `boundary`: one module per boundary model: `collisions` (walls and obstacles as
+//!   swept collisions, every solver) and `akinci2012` (Akinci et al. 2012 boundary
+//!   particles, the solid's share of `dfsph`'s density and pressure sums).
+//! - `density`: the poly6 density pass that builds the neighbour lists on the crate's
+//!   shared neighbour grid; `neighbours`: those lists and the naive O(n²) reference search.
+//! - `kernels`: Müller's poly6, spiky and viscosity kernels (and the one poly6 the
+//!   surface uses too); `cubic`: the cubic spline of `dfsph` and `akinci2012`.
+//! - `emitter`: nozzles; `report`: health and per-frame reports; `phases`: where the
+//!   wall-clock time goes; `error`: why a simulation stops.
 
 mod boundary;
-pub mod cubic;
-pub mod density;
-pub mod emitter;
-pub mod error;
-pub mod kernels;
-pub mod neighbours;
-pub mod particles;
-pub mod phases;
-pub mod report;
-pub mod simulation;
+mod cubic;
+mod density;
+mod emitter;
+mod error;
+pub(crate) mod kernels;
+mod neighbours;
+mod particles;
+mod phases;
+mod report;
+mod simulation;
 mod solver;
 
 pub use error::SimError;
@@ -31,3 +40,7 @@ pub use phases::PhaseTimes;
 pub use report::{FrameReport, Health};
 pub use simulation::Simulation;
 pub use solver::DFSPH_REFERENCE_SPEED;
+
+/// The all-pairs neighbour search the grid search is tested against.
+#[cfg(feature = "test-support")]
+pub use neighbours::naive_neighbours;

@@ -7,21 +7,21 @@
 //! 4 bytes × neighbours per particle.
 
 /// Particles per work chunk. Fixed: chunking must not depend on the thread count.
-pub const CHUNK: usize = 512;
+pub(crate) const CHUNK: usize = 512;
 
 /// Neighbour indices of one chunk of particles (self excluded).
 #[derive(Clone, Debug, Default)]
-pub struct ChunkNeighbours {
+pub(crate) struct ChunkNeighbours {
     /// `offsets[k]..offsets[k + 1]` indexes `indices` for the chunk's k-th particle.
-    pub offsets: Vec<u32>,
+    pub(crate) offsets: Vec<u32>,
     /// Neighbour particle indices (global, sorted order).
-    pub indices: Vec<u32>,
+    pub(crate) indices: Vec<u32>,
 }
 
 impl ChunkNeighbours {
     /// Neighbours of the chunk's k-th particle.
     #[inline]
-    pub fn of(&self, k: usize) -> &[u32] {
+    pub(crate) fn of(&self, k: usize) -> &[u32] {
         &self.indices[self.offsets[k] as usize..self.offsets[k + 1] as usize]
     }
 
@@ -62,29 +62,29 @@ impl ChunkNeighbours {
 
 /// Neighbour lists of all particles, chunk by chunk.
 #[derive(Clone, Debug, Default)]
-pub struct NeighbourLists {
+pub(crate) struct NeighbourLists {
     /// One entry per chunk of [`CHUNK`] particles.
-    pub chunks: Vec<ChunkNeighbours>,
+    pub(crate) chunks: Vec<ChunkNeighbours>,
 }
 
 impl NeighbourLists {
     /// Makes room for `n` particles' chunks.
-    pub fn resize_for(&mut self, n: usize) {
+    pub(crate) fn resize_for(&mut self, n: usize) {
         self.chunks.resize_with(n.div_ceil(CHUNK), Default::default);
     }
 
     /// Neighbours of particle `i`.
-    pub fn of(&self, i: usize) -> &[u32] {
+    pub(crate) fn of(&self, i: usize) -> &[u32] {
         self.chunks[i / CHUNK].of(i % CHUNK)
     }
 
     /// Total neighbour entries.
-    pub fn total(&self) -> usize {
+    pub(crate) fn total(&self) -> usize {
         self.chunks.iter().map(|c| c.indices.len()).sum()
     }
 
     /// Bytes held by all lists.
-    pub fn heap_bytes(&self) -> usize {
+    pub(crate) fn heap_bytes(&self) -> usize {
         self.chunks
             .iter()
             .map(|c| (c.indices.capacity() + c.offsets.capacity()) * 4)

@@ -1,7 +1,8 @@
 //! The simulation: fixed frames outside, CFL-safe substeps inside.
 //!
 //! One substep: emit due particles → counting-sort by cell and reorder → density pass
-//! (builds neighbour lists) → force pass (kicked velocities) → drift with collisions.
+//! (builds neighbour lists) → the solver's kick (kicked velocities) → drift with
+//! collisions.
 //! Every pass is a gather per particle over fixed chunks, so the state after N frames is
 //! bit-identical at any thread count.
 
@@ -164,7 +165,7 @@ impl Simulation {
     }
 
     /// Neighbour lists of the last density pass (sorted particle order).
-    pub fn neighbours(&self) -> &NeighbourLists {
+    pub(crate) fn neighbours(&self) -> &NeighbourLists {
         &self.lists
     }
 
