@@ -8,7 +8,7 @@
 
 use super::error::SceneError;
 use super::schema::{Emitter, Obstacle, Scene};
-use super::validate::{FluidParams, ValidScene};
+use super::valid::{FluidParams, ValidScene};
 use crate::sim::Particles;
 use glam::Vec3;
 use std::ops::ControlFlow;

@@ -1,7 +1,8 @@
 //! Scenes: what a simulation contains, validated before anything is allocated.
 //!
 //! - `schema`: the JSON a user writes (serde, unknown fields refused).
-//! - `validate`: range and consistency checks, resolved fluid parameters, particle counts.
+//! - `valid`: what validation hands on: limits, resolved fluid parameters, the valid scene.
+//! - `validate`: range and consistency checks, the discretisation resolved, particle counts.
 //! - `lattice`: where blocks and spheres put their particles.
 //! - `presets`: the built-in scenes, each also a JSON file under `presets/`.
 //! - `quality`: the named quality presets (`draft`, `preview`, `final`).
@@ -12,6 +13,7 @@ mod motion;
 mod presets;
 mod quality;
 mod schema;
+mod valid;
 mod validate;
 
 pub use error::SceneError;
@@ -22,10 +24,11 @@ pub use schema::{
     Block, Domain, Emitter, Fluid, FluidSphere, Motion, Obstacle, Quality, Scene, Solver,
     SolverMethod,
 };
+pub use valid::{FluidParams, Limits, ValidScene};
 pub use validate::{
-    FluidParams, Limits, MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_MOTION_TIME,
-    MAX_OBSTACLE_SPEED, MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE,
-    NEIGHBOUR_RANGE, ValidScene, validate,
+    MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_MOTION_TIME, MAX_OBSTACLE_SPEED,
+    MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE, NEIGHBOUR_RANGE,
+    validate,
 };
 
 impl Scene {

@@ -5,24 +5,7 @@ use super::error::SceneError;
 use super::lattice;
 use super::quality::apply_quality;
 use super::schema::{Emitter, Motion, Obstacle, Scene, SolverMethod};
-
-/// Configured maxima a scene is checked against.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Limits {
-    /// Most particles a scene may ever hold (initial plus everything its emitters add).
-    pub max_particles: usize,
-    /// Most neighbour-grid cells (domain volume / h³); each costs 4 bytes.
-    pub max_grid_cells: usize,
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Self {
-            max_particles: 2_000_000,
-            max_grid_cells: 16_000_000,
-        }
-    }
-}
+use super::valid::{FluidParams, Limits, ValidScene};
 
 /// Fewest and most neighbours (within h, self included) a lattice particle may expect.
 pub const NEIGHBOUR_RANGE: (f32, f32) = (10.0, 200.0);
@@ -43,49 +26,6 @@ pub const MIN_TOLERANCE: f32 = 1e-5;
 pub const MAX_TOLERANCE: f32 = 0.1;
 /// Most `dfsph` solver iterations per substep a scene may allow.
 pub const MAX_ITERATIONS: u32 = 10_000;
-
-/// Resolved fluid parameters, all SI.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FluidParams {
-    /// Rest density ρ0, kg/m³.
-    pub rest_density: f32,
-    /// Particle mass, kg.
-    pub mass: f32,
-    /// Lattice spacing (ρ0 · s³ = mass), metres.
-    pub spacing: f32,
-    /// Support radius h, metres.
-    pub kernel_radius: f32,
-    /// Dynamic viscosity μ, Pa·s.
-    pub viscosity: f32,
-    /// Stiffness k, m²/s².
-    pub stiffness: f32,
-    /// Surface tension σ, N/m, when the scene asks for it.
-    pub surface_tension: Option<f32>,
-    /// Pressure is clamped at zero.
-    pub clamp_pressure: bool,
-}
-
-impl FluidParams {
-    /// Neighbours within h (self included) a particle on the initial lattice expects:
-    /// (4/3) π (h/s)³.
-    pub fn expected_neighbours(&self) -> f32 {
-        let ratio = self.kernel_radius / self.spacing;
-        4.0 / 3.0 * std::f32::consts::PI * ratio * ratio * ratio
-    }
-}
-
-/// A scene that passed validation, with its resolved parameters and particle counts.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ValidScene {
-    /// The scene as given.
-    pub scene: Scene,
-    /// Resolved fluid parameters.
-    pub fluid: FluidParams,
-    /// Particles created at t = 0.
-    pub initial_particles: usize,
-    /// Most particles the scene can ever hold (initial plus emitters' totals).
-    pub max_particles: usize,
-}
 
 fn finite(field: &str, v: f32) -> Result<f32, SceneError> {
     if v.is_finite() {
