@@ -16,9 +16,12 @@ mod schema;
 mod valid;
 mod validate;
 
-pub use error::SceneError;
+pub use error::{Problem, SceneError};
 pub use lattice::{fill, natural_emitter_rate};
-pub use presets::{PRESETS, Preset, preset, preset_names, scaled_dam_break};
+pub use presets::{
+    PRESETS, Preset, SCALED_DAM_BREAK_PARTICLES, SCALED_DAM_BREAK_PREFIX, named_scene, preset,
+    preset_names, scaled_dam_break,
+};
 pub use quality::{QualitySettings, apply_quality};
 pub use schema::{
     Block, Domain, Emitter, Fluid, FluidSphere, Motion, Obstacle, Quality, Scene, Solver,
@@ -26,48 +29,34 @@ pub use schema::{
 };
 pub use valid::{FluidParams, Limits, ValidScene};
 pub use validate::{
-    MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_MOTION_TIME, MAX_OBSTACLE_SPEED,
-    MAX_OBSTACLES, MAX_SHAPES, MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE, NEIGHBOUR_RANGE,
-    validate,
+    MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_MOTION_TIME, MAX_OBSTACLE_SPEED, MAX_OBSTACLES,
+    MAX_SHAPES, MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE, NEIGHBOUR_RANGE, validate,
 };
 
 impl Scene {
     /// Parses scene JSON; a schema error names the JSON path of the offending value.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        serde_path_to_error::deserialize(de).map_err(|e| SceneError::Parse {
-            path: e.path().to_string(),
-            message: e.into_inner().to_string(),
-        })
+        serde_path_to_error::deserialize(de)
+            .map_err(|e| SceneError::parse(e.path().to_string(), e.inner()))
     }
 
     /// Loads a scene from a preset name, `scaled_dam_break:N` (the benchmark dam break
-    /// with about N particles), or a JSON file path.
+    /// with about N particles; see [`named_scene`]), or a JSON file path.
     pub fn load(name_or_path: &str) -> Result<Scene, LoadError> {
-        if let Some(scene) = preset(name_or_path) {
-            return Ok(scene);
-        }
-        if let Some(n) = name_or_path.strip_prefix("scaled_dam_break:") {
-            let n = n.parse::<usize>().map_err(|_| {
-                SceneError::invalid(
-                    "scene",
-                    format!("`{name_or_path}`: N must be a whole number"),
-                )
-            })?;
-            return Ok(scaled_dam_break(n));
-        }
         let path = std::path::Path::new(name_or_path);
-        if !path.exists() && !name_or_path.ends_with(".json") {
-            return Err(LoadError::Scene(SceneError::UnknownPreset {
-                name: name_or_path.to_string(),
-                known: preset_names().join(", "),
-            }));
+        match named_scene(name_or_path) {
+            Err(SceneError::UnknownPreset { .. })
+                if path.exists() || name_or_path.ends_with(".json") =>
+            {
+                let text = std::fs::read_to_string(path).map_err(|e| LoadError::Io {
+                    path: name_or_path.to_string(),
+                    source: e,
+                })?;
+                Ok(Scene::from_json(&text)?)
+            }
+            named => Ok(named?),
         }
-        let text = std::fs::read_to_string(path).map_err(|e| LoadError::Io {
-            path: name_or_path.to_string(),
-            source: e,
-        })?;
-        Ok(Scene::from_json(&text)?)
     }
 }
 

@@ -1,6 +1,7 @@
 //! The built-in scenes. Each is a JSON file under `presets/` that a user can copy and edit
 //! (`toonwater presets NAME` prints it).
 
+use super::error::SceneError;
 use super::schema::Scene;
 
 /// A built-in scene: its name, one line on what it shows, and its JSON text.
@@ -55,6 +56,39 @@ pub fn preset_names() -> Vec<&'static str> {
     PRESETS.iter().map(|p| p.name).collect()
 }
 
+/// How a name asks for [`scaled_dam_break`]: `scaled_dam_break:N`.
+pub const SCALED_DAM_BREAK_PREFIX: &str = "scaled_dam_break:";
+
+/// The N a `scaled_dam_break:N` name may ask for, particles: the lattice is sized from N
+/// before any particle limit is checked, so the name alone must not ask for a huge scene.
+pub const SCALED_DAM_BREAK_PARTICLES: std::ops::RangeInclusive<usize> = 100..=10_000_000;
+
+/// The scene a name stands for: a preset, or `scaled_dam_break:N` with N in
+/// [`SCALED_DAM_BREAK_PARTICLES`]. Anything else is [`SceneError::UnknownPreset`], whose
+/// list of known names ends with `scaled_dam_break:N`.
+pub fn named_scene(name: &str) -> Result<Scene, SceneError> {
+    if let Some(scene) = preset(name) {
+        return Ok(scene);
+    }
+    if let Some(n) = name.strip_prefix(SCALED_DAM_BREAK_PREFIX) {
+        let range = SCALED_DAM_BREAK_PARTICLES;
+        return match n.parse::<usize>() {
+            Ok(n) if range.contains(&n) => Ok(scaled_dam_break(n)),
+            _ => Err(SceneError::ScaledDamBreak {
+                name: name.to_string(),
+                min: *range.start(),
+                max: *range.end(),
+            }),
+        };
+    }
+    let mut known = preset_names();
+    known.push("scaled_dam_break:N");
+    Err(SceneError::UnknownPreset {
+        name: name.to_string(),
+        known,
+    })
+}
+
 /// A dam break at the paper's kernel radius, mass and viscosity scaled to about
 /// `particles` particles, for benchmarks: a square column 0.4 m tall in the corner of a tank
 /// twice its length. k = 3 would compress a 0.4 m column by ≈3.7× and triple the neighbour
@@ -87,6 +121,32 @@ mod tests {
             let valid =
                 validate(&scene, &Limits::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name));
             assert!(valid.max_particles > 0, "{} has no fluid", p.name);
+        }
+    }
+
+    #[test]
+    fn a_scaled_dam_break_name_is_parsed_in_range_only() {
+        let scene = named_scene("scaled_dam_break:1000").unwrap();
+        assert_eq!(scene.name.as_deref(), Some("scaled_dam_break_1000"));
+        for bad in [
+            "scaled_dam_break:99",
+            "scaled_dam_break:x",
+            "scaled_dam_break:",
+        ] {
+            assert!(
+                matches!(
+                    named_scene(bad),
+                    Err(SceneError::ScaledDamBreak { min: 100, .. })
+                ),
+                "{bad}"
+            );
+        }
+        match named_scene("nope") {
+            Err(SceneError::UnknownPreset { name, known }) => {
+                assert_eq!(name, "nope");
+                assert_eq!(known.last(), Some(&"scaled_dam_break:N"));
+            }
+            other => panic!("{other:?}"),
         }
     }
 

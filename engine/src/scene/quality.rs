@@ -7,7 +7,7 @@
 //! of the two would be silently ignored. `solver.cfl` and the tolerances have defaults, so
 //! they cannot be told apart from explicit values; the quality always sets them.
 
-use super::error::SceneError;
+use super::error::{Problem, SceneError};
 use super::schema::{Quality, Scene};
 
 /// What a quality preset sets.
@@ -88,10 +88,7 @@ pub fn apply_quality(scene: &Scene) -> Result<Scene, SceneError> {
         if given {
             return Err(SceneError::invalid(
                 field,
-                format!(
-                    "is set by quality \"{}\"; remove it or the quality",
-                    q.name()
-                ),
+                Problem::SetByQuality { quality: q },
             ));
         }
     }

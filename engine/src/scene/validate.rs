@@ -1,7 +1,7 @@
 //! Scene validation: every number checked, the discretisation resolved, the particle count
 //! bounded before anything is allocated.
 
-use super::error::SceneError;
+use super::error::{Problem, SceneError};
 use super::lattice;
 use super::quality::apply_quality;
 use super::schema::{Emitter, Motion, Obstacle, Scene, SolverMethod};
@@ -31,10 +31,7 @@ fn finite(field: &str, v: f32) -> Result<f32, SceneError> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(SceneError::invalid(
-            field,
-            format!("must be a finite number, got {v}"),
-        ))
+        Err(SceneError::invalid(field, Problem::NotFinite { value: v }))
     }
 }
 
@@ -45,7 +42,7 @@ fn positive(field: &str, v: f32) -> Result<f32, SceneError> {
     } else {
         Err(SceneError::invalid(
             field,
-            format!("must be positive, got {v}"),
+            Problem::NotPositive { value: v },
         ))
     }
 }
@@ -55,19 +52,16 @@ fn non_negative(field: &str, v: f32) -> Result<f32, SceneError> {
     if v >= 0.0 {
         Ok(v)
     } else {
-        Err(SceneError::invalid(
-            field,
-            format!("must not be negative, got {v}"),
-        ))
+        Err(SceneError::invalid(field, Problem::Negative { value: v }))
     }
 }
 
 fn vec3(field: &str, v: [f32; 3]) -> Result<[f32; 3], SceneError> {
-    for (axis, c) in ["x", "y", "z"].iter().zip(v) {
-        if !c.is_finite() {
+    for (axis, value) in v.into_iter().enumerate() {
+        if !value.is_finite() {
             return Err(SceneError::invalid(
                 field,
-                format!("{axis} must be a finite number, got {c}"),
+                Problem::ComponentNotFinite { axis, value },
             ));
         }
     }
@@ -87,10 +81,11 @@ fn check_box(
         if max[a] <= min[a] {
             return Err(SceneError::invalid(
                 format!("{field}.max"),
-                format!(
-                    "must exceed min on every axis (axis {a}: {} <= {})",
-                    max[a], min[a]
-                ),
+                Problem::NotAboveMin {
+                    axis: a,
+                    min: min[a],
+                    max: max[a],
+                },
             ));
         }
     }
@@ -99,7 +94,7 @@ fn check_box(
             if min[a] < dmin[a] || max[a] > dmax[a] {
                 return Err(SceneError::invalid(
                     field,
-                    format!("lies outside the domain on axis {a}"),
+                    Problem::OutsideDomain { axis: a },
                 ));
             }
         }
@@ -118,7 +113,7 @@ fn check_ball_inside(
         if center[a] - radius < dmin[a] || center[a] + radius > dmax[a] {
             return Err(SceneError::invalid(
                 field,
-                format!("lies outside the domain on axis {a}"),
+                Problem::OutsideDomain { axis: a },
             ));
         }
     }
@@ -132,7 +127,10 @@ fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
         (Some(_), Some(_)) => {
             return Err(SceneError::invalid(
                 "fluid.particle_spacing",
-                "give particle_mass or particle_spacing, not both",
+                Problem::Exclusive {
+                    first: "particle_mass",
+                    second: "particle_spacing",
+                },
             ));
         }
         (None, Some(s)) => {
@@ -145,16 +143,26 @@ fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
         }
     };
     if !(mass.is_normal() && spacing.is_normal()) {
+        // Name the field the scene gave: a tiny spacing underflows the mass as surely as a
+        // tiny mass (or a huge density under the default mass) underflows the spacing.
+        let (field, value) = match (f.particle_spacing, f.particle_mass) {
+            (Some(s), _) => ("fluid.particle_spacing", s),
+            (None, Some(m)) => ("fluid.particle_mass", m),
+            (None, None) => ("fluid.rest_density", rest_density),
+        };
         return Err(SceneError::invalid(
-            "fluid.particle_mass",
-            "too small to represent in single precision",
+            field,
+            Problem::Unrepresentable { value },
         ));
     }
     let (kernel_radius, kernel_field) = match (f.kernel_radius, f.kernel_ratio) {
         (Some(_), Some(_)) => {
             return Err(SceneError::invalid(
                 "fluid.kernel_ratio",
-                "give kernel_radius or kernel_ratio, not both",
+                Problem::Exclusive {
+                    first: "kernel_radius",
+                    second: "kernel_ratio",
+                },
             ));
         }
         (None, Some(r)) => (
@@ -184,12 +192,13 @@ fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
     if !(lo..=hi).contains(&n) {
         return Err(SceneError::invalid(
             kernel_field,
-            format!(
-                "h = {kernel_radius} m with spacing {spacing:.5} m gives about {n:.1} neighbours; \
-                 allowed {lo}..{hi} (h/spacing between {:.2} and {:.2})",
-                (3.0 * lo / (4.0 * std::f32::consts::PI)).cbrt(),
-                (3.0 * hi / (4.0 * std::f32::consts::PI)).cbrt()
-            ),
+            Problem::Neighbours {
+                kernel_radius,
+                spacing,
+                neighbours: n,
+                min: lo,
+                max: hi,
+            },
         ));
     }
     Ok(params)
@@ -201,20 +210,34 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
     if dt > MAX_FRAME_DT {
         return Err(SceneError::invalid(
             "solver.frame_dt",
-            format!("must be at most {MAX_FRAME_DT} s, got {dt}"),
+            Problem::AtMost {
+                value: dt,
+                max: MAX_FRAME_DT,
+                unit: "s",
+            },
         ));
     }
     let cfl = positive("solver.cfl", s.cfl)?;
     if cfl > 1.0 {
         return Err(SceneError::invalid(
             "solver.cfl",
-            format!("must be in (0, 1], got {cfl}"),
+            Problem::OutOfRange {
+                value: cfl,
+                min: 0.0,
+                max: 1.0,
+                min_inclusive: false,
+                max_inclusive: true,
+            },
         ));
     }
     if s.max_substeps == 0 || s.max_substeps > MAX_SUBSTEPS {
         return Err(SceneError::invalid(
             "solver.max_substeps",
-            format!("must be in 1..={MAX_SUBSTEPS}, got {}", s.max_substeps),
+            Problem::CountOutOfRange {
+                value: s.max_substeps,
+                min: 1,
+                max: MAX_SUBSTEPS,
+            },
         ));
     }
     for (field, tol) in [
@@ -225,14 +248,24 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
         if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&tol) {
             return Err(SceneError::invalid(
                 field,
-                format!("must be in [{MIN_TOLERANCE}, {MAX_TOLERANCE}], got {tol}"),
+                Problem::OutOfRange {
+                    value: tol,
+                    min: MIN_TOLERANCE,
+                    max: MAX_TOLERANCE,
+                    min_inclusive: true,
+                    max_inclusive: true,
+                },
             ));
         }
     }
     if s.max_iterations == 0 || s.max_iterations > MAX_ITERATIONS {
         return Err(SceneError::invalid(
             "solver.max_iterations",
-            format!("must be in 1..={MAX_ITERATIONS}, got {}", s.max_iterations),
+            Problem::CountOutOfRange {
+                value: s.max_iterations,
+                min: 1,
+                max: MAX_ITERATIONS,
+            },
         ));
     }
     Ok(())
@@ -271,13 +304,14 @@ fn check_substeps_at_rest(scene: &Scene, fluid: &FluidParams) -> Result<(), Scen
     if needed > s.max_substeps as f64 {
         return Err(SceneError::invalid(
             "solver.max_substeps",
-            format!(
-                "is {}, but this scene needs at least {needed:.0} substeps per frame from the \
-                 start (largest stable substep {dt:.3e} s with stiffness {}, viscosity {} and \
-                 initial speed {v0} m/s); raise max_substeps, shorten frame_dt, or soften the \
-                 fluid",
-                s.max_substeps, fluid.stiffness, fluid.viscosity
-            ),
+            Problem::TooFewSubsteps {
+                max_substeps: s.max_substeps,
+                needed,
+                stable_dt: dt,
+                stiffness: fluid.stiffness,
+                viscosity: fluid.viscosity,
+                initial_speed: v0,
+            },
         ));
     }
     Ok(())
@@ -296,7 +330,7 @@ fn check_emitter(
     if e.direction.iter().map(|c| c * c).sum::<f32>() < 1e-12 {
         return Err(SceneError::invalid(
             format!("{f}.direction"),
-            "must not be zero",
+            Problem::ZeroVector,
         ));
     }
     positive(&format!("{f}.speed"), e.speed)?;
@@ -304,10 +338,10 @@ fn check_emitter(
     if radius < 0.5 * fluid.spacing {
         return Err(SceneError::invalid(
             format!("{f}.radius"),
-            format!(
-                "must be at least half the particle spacing ({:.5} m)",
-                0.5 * fluid.spacing
-            ),
+            Problem::BelowHalfSpacing {
+                value: radius,
+                min: 0.5 * fluid.spacing,
+            },
         ));
     }
     check_ball_inside(&f, e.position, radius, dmin, dmax)?;
@@ -326,7 +360,7 @@ fn interval(f: &str, start: f32, stop: f32) -> Result<(f32, f32), SceneError> {
     if stop <= start {
         return Err(SceneError::invalid(
             format!("{f}.stop"),
-            format!("must be after start ({start} s), got {stop}"),
+            Problem::NotAfterStart { start, stop },
         ));
     }
     Ok((start, stop))
@@ -344,17 +378,21 @@ fn check_motion(f: &str, m: &Motion) -> Result<(), SceneError> {
     if m.top_speed() > MAX_OBSTACLE_SPEED {
         return Err(SceneError::invalid(
             format!("{f}.velocity"),
-            format!(
-                "speed {} m/s exceeds the limit of {MAX_OBSTACLE_SPEED} m/s",
-                m.top_speed()
-            ),
+            Problem::TooFast {
+                speed: m.top_speed(),
+                max: MAX_OBSTACLE_SPEED,
+            },
         ));
     }
     let (_, stop) = interval(f, m.start, m.stop)?;
     if stop > MAX_MOTION_TIME {
         return Err(SceneError::invalid(
             format!("{f}.stop"),
-            format!("must be at most {MAX_MOTION_TIME} s, got {stop}"),
+            Problem::AtMost {
+                value: stop,
+                max: MAX_MOTION_TIME,
+                unit: "s",
+            },
         ));
     }
     Ok(())
@@ -395,7 +433,13 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
     if !(0.0..0.5).contains(&jitter) {
         return Err(SceneError::invalid(
             "jitter",
-            format!("must be in [0, 0.5), got {jitter}"),
+            Problem::OutOfRange {
+                value: jitter,
+                min: 0.0,
+                max: 0.5,
+                min_inclusive: true,
+                max_inclusive: false,
+            },
         ));
     }
 
@@ -404,32 +448,35 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
         .map(|a| ((dmax[a] - dmin[a]) as f64 / h).ceil().max(1.0))
         .product();
     if cells > limits.max_grid_cells as f64 {
-        return Err(SceneError::invalid(
-            "domain",
-            format!(
-                "needs {cells:.0} neighbour-grid cells of size h, more than the limit of {}",
-                limits.max_grid_cells
-            ),
-        ));
+        return Err(SceneError::TooManyGridCells {
+            field: "domain".into(),
+            // A product of whole numbers; past u64 it saturates, still over any limit.
+            cells: cells as u64,
+            limit: limits.max_grid_cells,
+        });
     }
 
-    if scene.blocks.len() + scene.spheres.len() > MAX_SHAPES {
-        return Err(SceneError::invalid(
+    for (field, count, max, what) in [
+        (
             "blocks",
-            format!("at most {MAX_SHAPES} blocks and spheres"),
-        ));
-    }
-    if scene.emitters.len() > MAX_EMITTERS {
-        return Err(SceneError::invalid(
-            "emitters",
-            format!("at most {MAX_EMITTERS} emitters"),
-        ));
-    }
-    if scene.obstacles.len() > MAX_OBSTACLES {
-        return Err(SceneError::invalid(
+            scene.blocks.len() + scene.spheres.len(),
+            MAX_SHAPES,
+            "blocks and spheres",
+        ),
+        ("emitters", scene.emitters.len(), MAX_EMITTERS, "emitters"),
+        (
             "obstacles",
-            format!("at most {MAX_OBSTACLES} obstacles"),
-        ));
+            scene.obstacles.len(),
+            MAX_OBSTACLES,
+            "obstacles",
+        ),
+    ] {
+        if count > max {
+            return Err(SceneError::invalid(
+                field,
+                Problem::TooMany { count, max, what },
+            ));
+        }
     }
     for (i, b) in scene.blocks.iter().enumerate() {
         check_box(&format!("blocks[{i}]"), b.min, b.max, Some((dmin, dmax)))?;
