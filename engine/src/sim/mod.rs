@@ -27,7 +27,7 @@ pub mod report;
 pub mod simulation;
 pub mod walls;
 
-pub use error::SimError;
+pub use error::{Instability, SimError};
 pub use particles::Particles;
 pub use phases::PhaseTimes;
 pub use report::{FrameReport, Health};

@@ -10,7 +10,7 @@ use super::cubic::CubicKernel;
 use super::density::density_pass;
 use super::dfsph::{Dfsph, DfsphParams, DfsphStats};
 use super::emitter::EmitterState;
-use super::error::SimError;
+use super::error::{Instability, SimError};
 use super::grid::Grid;
 use super::kernels::Kernels;
 use super::muller2003::{ForceParams, force_pass};
@@ -318,7 +318,7 @@ impl Simulation {
         Ok(report)
     }
 
-    fn unstable(&self, t: f64, reason: String) -> SimError {
+    fn unstable(&self, t: f64, reason: Instability) -> SimError {
         SimError::Unstable {
             frame: self.frame + 1,
             time: t,
@@ -384,24 +384,27 @@ impl Simulation {
         t: f64,
         dt: f64,
         non_finite: Option<usize>,
-        what: &str,
+        what: &'static str,
         max_speed2: f32,
         max_accel2: f32,
     ) -> Result<(), SimError> {
         if let Some(i) = non_finite {
             return Err(self.unstable(
                 t,
-                format!("particle {} got a non-finite {what}", self.particles.id[i]),
+                Instability::NonFinite {
+                    particle: self.particles.id[i],
+                    quantity: what,
+                },
             ));
         }
         let kicked_speed = max_speed2.sqrt();
         if kicked_speed > self.blowup_speed {
             return Err(self.unstable(
                 t,
-                format!(
-                    "speed {kicked_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
-                    self.blowup_speed
-                ),
+                Instability::BlowUp {
+                    speed: kicked_speed,
+                    bound: self.blowup_speed,
+                },
             ));
         }
         self.last_max_accel = max_accel2.sqrt();
