@@ -26,6 +26,7 @@
 pub mod checks;
 #[cfg(test)]
 mod dense_reference;
+mod error;
 pub mod field;
 pub mod lut;
 pub mod marching_cubes;
@@ -39,8 +40,16 @@ mod tests;
 use glam::Vec3;
 use rayon::prelude::*;
 
+pub use error::{ParamRule, SurfaceError};
+
 use crate::mesh::Mesh;
 use field::{BlockField, Lattice, Sources};
+
+/// Most cells per kernel radius: field work per particle grows as (kernel_radius /
+/// cell_size)³.
+pub const MAX_KERNEL_CELLS: f32 = 16.0;
+/// Most Taubin smoothing iterations a caller may ask for.
+pub const MAX_SMOOTHING_ITERATIONS: u32 = 100;
 
 thread_local! {
     /// Each thread's block buffers (≈ 0.8 MB), kept between blocks and between calls: a
@@ -87,8 +96,28 @@ impl SurfaceOverrides {
         if let Some(m) = self.min_particle_field {
             p.min_particle_field = m;
         }
-        p.validate()?;
+        p.validate().map_err(|e| self.blame_given(e, &p))?;
         Ok(p)
+    }
+
+    /// Names the parameter the caller gave: a kernel radius left at its default but too
+    /// large for the given cell size is the cell size's fault.
+    fn blame_given(&self, e: SurfaceError, p: &SurfaceParams) -> SurfaceError {
+        match (&e, self.cell_size, self.kernel_radius) {
+            (SurfaceError::InvalidParams { param, .. }, Some(cell_size), None)
+                if *param == "kernel_radius" =>
+            {
+                SurfaceError::InvalidParams {
+                    param: "cell_size",
+                    value: cell_size,
+                    rule: ParamRule::CellFitsKernel {
+                        max_cells: MAX_KERNEL_CELLS,
+                        kernel_radius: p.kernel_radius,
+                    },
+                }
+            }
+            _ => e,
+        }
     }
 }
 
@@ -144,91 +173,49 @@ impl SurfaceParams {
 
     /// Checks every knob is finite and in range.
     pub fn validate(&self) -> Result<(), SurfaceError> {
-        let bad = |what: &'static str| Err(SurfaceError::InvalidParams(what));
+        let bad = |param, value, rule| Err(SurfaceError::InvalidParams { param, value, rule });
         let positive = |x: f32| x.is_finite() && x > 0.0;
         if !positive(self.particle_spacing) {
-            return bad("particle_spacing must be a positive number of metres");
+            return bad(
+                "particle_spacing",
+                self.particle_spacing,
+                ParamRule::Positive,
+            );
         }
-        if !positive(self.cell_size) {
-            return bad("cell_size must be a positive number of metres");
+        let cell_size = self.cell_size;
+        if !positive(cell_size) {
+            return bad("cell_size", cell_size, ParamRule::Positive);
         }
-        // Field work per particle grows as (kernel_radius / cell_size)³.
-        if !positive(self.kernel_radius) || self.kernel_radius > 16.0 * self.cell_size {
-            return bad("kernel_radius must be positive and at most 16 cell sizes");
+        if !positive(self.kernel_radius) || self.kernel_radius > MAX_KERNEL_CELLS * cell_size {
+            let rule = ParamRule::KernelAtMostCells {
+                max_cells: MAX_KERNEL_CELLS,
+                cell_size,
+            };
+            return bad("kernel_radius", self.kernel_radius, rule);
         }
-        if self.kernel_radius < self.cell_size {
-            return bad("kernel_radius must be at least one cell size");
+        if self.kernel_radius < cell_size {
+            let rule = ParamRule::KernelAtLeastOneCell { cell_size };
+            return bad("kernel_radius", self.kernel_radius, rule);
         }
         if !(self.iso_level.is_finite() && self.iso_level > 0.0 && self.iso_level < 1.0) {
-            return bad("iso_level must lie strictly between 0 and 1");
+            let rule = ParamRule::StrictlyBetweenZeroAndOne;
+            return bad("iso_level", self.iso_level, rule);
         }
         let m = self.min_particle_field;
         if !(m == 0.0 || (m > self.iso_level && m < 1.0)) {
-            return bad("min_particle_field must be 0 (off) or between iso_level and 1");
+            let rule = ParamRule::OffOrAboveIso {
+                iso_level: self.iso_level,
+            };
+            return bad("min_particle_field", m, rule);
         }
-        if self.smoothing_iterations > 100 {
-            return bad("smoothing_iterations must be at most 100");
+        if self.smoothing_iterations > MAX_SMOOTHING_ITERATIONS {
+            return Err(SurfaceError::SmoothingIterations {
+                value: self.smoothing_iterations,
+                max: MAX_SMOOTHING_ITERATIONS,
+            });
         }
         Ok(())
     }
-}
-
-/// Why a surface could not be extracted.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum SurfaceError {
-    /// A parameter is out of range; the message names it.
-    #[error("invalid surface parameters: {0}")]
-    InvalidParams(&'static str),
-    /// A particle position is NaN or infinite.
-    #[error("particle {index} has a non-finite position")]
-    NonFinitePosition {
-        /// Index of the particle.
-        index: usize,
-    },
-    /// A particle velocity is NaN or infinite.
-    #[error("particle {index} has a non-finite velocity")]
-    NonFiniteVelocity {
-        /// Index of the particle.
-        index: usize,
-    },
-    /// A particle is too far from the origin for the grid.
-    #[error("particle {index} is farther than {limit} m from the origin on some axis")]
-    OutOfRange {
-        /// Index of the particle.
-        index: usize,
-        /// The largest coordinate magnitude allowed, m.
-        limit: f32,
-    },
-    /// More particles than u32 indices address.
-    #[error("{0} particles are more than the surface stage indexes")]
-    TooManyParticles(usize),
-    /// Velocities were given but not one per particle.
-    #[error("{velocities} velocities for {positions} particles")]
-    VelocityCount {
-        /// Number of positions.
-        positions: usize,
-        /// Number of velocities.
-        velocities: usize,
-    },
-    /// The fluid reaches more grid cells than `max_cells` allows.
-    #[error(
-        "the surface needs {cells} grid cells, more than the limit of {max}; use a larger cell_size"
-    )]
-    TooManyCells {
-        /// Cells the sparse grid would sample.
-        cells: u64,
-        /// The limit, `SurfaceParams::max_cells`.
-        max: u64,
-    },
-    /// The mesh would have more vertices than u32 indices address.
-    #[error("the mesh would have {vertices} vertices, more than u32 indices address")]
-    TooManyVertices {
-        /// Vertex count.
-        vertices: u64,
-    },
-    /// A broken internal invariant (a bug, not bad input).
-    #[error("internal error in surface extraction: {0}")]
-    Internal(&'static str),
 }
 
 /// Extracts the fluid surface from particle `positions` (m, z up).

@@ -307,7 +307,7 @@ fn limits_and_bad_input_are_errors() {
     ] {
         assert!(matches!(
             extract(&positions, None, &bad),
-            Err(SurfaceError::InvalidParams(_))
+            Err(SurfaceError::InvalidParams { .. })
         ));
     }
 }
