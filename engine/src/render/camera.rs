@@ -4,12 +4,14 @@
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use serde::{Deserialize, Serialize};
 
-use super::RenderError;
+use super::{CameraProblem, RenderError};
 
 /// Smallest accepted image side, pixels.
 pub const MIN_SIDE: u32 = 16;
 /// Largest accepted image side, pixels.
 pub const MAX_SIDE: u32 = 4096;
+/// Vertical field of view a camera may have, degrees, both ends excluded.
+pub const FOV_RANGE_DEG: (f32, f32) = (1.0, 170.0);
 
 /// A pinhole camera: where it is, what it looks at, and the image it makes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -122,23 +124,21 @@ impl Camera {
                 });
             }
         }
-        if !(self.fov_y_deg > 1.0 && self.fov_y_deg < 170.0) {
-            return Err(RenderError::Camera(format!(
-                "fov_y_deg must be in (1, 170) degrees, got {}",
-                self.fov_y_deg
-            )));
+        let (min, max) = FOV_RANGE_DEG;
+        if !(self.fov_y_deg > min && self.fov_y_deg < max) {
+            return Err(RenderError::Camera(CameraProblem::FieldOfView {
+                value: self.fov_y_deg,
+                min,
+                max,
+            }));
         }
         let finite = self.eye.is_finite() && self.target.is_finite() && self.up.is_finite();
         let forward = self.target - self.eye;
         if !finite || forward.length() < 1e-6 {
-            return Err(RenderError::Camera(
-                "eye and target must be finite and distinct".into(),
-            ));
+            return Err(RenderError::Camera(CameraProblem::EyeAtTarget));
         }
         if forward.normalize().cross(self.up).length() < 1e-4 {
-            return Err(RenderError::Camera(
-                "up must not be parallel to the view direction".into(),
-            ));
+            return Err(RenderError::Camera(CameraProblem::UpAlongView));
         }
         Ok(())
     }

@@ -11,6 +11,7 @@ mod anchor;
 pub mod camera;
 mod crests;
 mod draw;
+mod error;
 mod foam;
 mod from_scene;
 mod hash;
@@ -40,52 +41,15 @@ use glam::Vec3;
 use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
-pub use camera::{Camera, MAX_SIDE, MIN_SIDE, NamedView};
+pub use camera::{Camera, FOV_RANGE_DEG, MAX_SIDE, MIN_SIDE, NamedView};
+pub use error::{
+    CameraProblem, MeshProblem, ParticlesProblem, RenderError, SceneProblem, StyleProblem,
+};
 pub use png::encode_png;
 pub use style::{Palette, Style};
 
 use crate::mesh::Mesh;
 use crate::sim::Particles;
-
-/// Everything that can go wrong making a frame.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    /// An image side outside `MIN_SIDE..=MAX_SIDE`.
-    #[error("{field} must be between {min} and {max} pixels, got {value}")]
-    ImageSize {
-        /// `"width"` or `"height"`.
-        field: &'static str,
-        /// The requested size, pixels.
-        value: u32,
-        /// Smallest accepted, pixels.
-        min: u32,
-        /// Largest accepted, pixels.
-        max: u32,
-    },
-    /// A camera that cannot make an image.
-    #[error("invalid camera: {0}")]
-    Camera(String),
-    /// A style field out of range, or style JSON that does not parse.
-    #[error("invalid style field {field}: {reason}")]
-    Style {
-        /// The offending field.
-        field: &'static str,
-        /// What is wrong with it.
-        reason: String,
-    },
-    /// A scene the renderer cannot draw.
-    #[error("invalid render scene: {0}")]
-    Scene(String),
-    /// A mesh whose arrays disagree.
-    #[error("invalid mesh: {0}")]
-    Mesh(String),
-    /// Particle arrays of different lengths.
-    #[error("invalid particles: {0}")]
-    Particles(String),
-    /// The PNG encoder failed.
-    #[error("PNG encoding failed: {0}")]
-    Png(String),
-}
 
 /// A solid the water flows around.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -134,14 +98,12 @@ impl RenderScene {
     pub fn validate(&self) -> Result<(), RenderError> {
         let size = self.domain_max - self.domain_min;
         if !(self.domain_min.is_finite() && size.is_finite() && size.min_element() > 0.0) {
-            return Err(RenderError::Scene(
-                "domain_max must exceed domain_min on every axis".into(),
-            ));
+            return Err(RenderError::Scene(SceneProblem::EmptyDomain));
         }
         if !(self.particle_spacing.is_finite() && self.particle_spacing > 0.0) {
-            return Err(RenderError::Scene(
-                "particle_spacing must be positive".into(),
-            ));
+            return Err(RenderError::Scene(SceneProblem::Spacing {
+                value: self.particle_spacing,
+            }));
         }
         for (i, o) in self.obstacles.iter().enumerate() {
             let ok = match *o {
@@ -151,9 +113,7 @@ impl RenderScene {
                 ObstacleShape::Sphere { center, radius } => center.is_finite() && radius > 0.0,
             };
             if !ok {
-                return Err(RenderError::Scene(format!(
-                    "obstacles[{i}] is empty or not finite"
-                )));
+                return Err(RenderError::Scene(SceneProblem::Obstacle { index: i }));
             }
         }
         Ok(())
@@ -167,35 +127,39 @@ fn validate_inputs(
 ) -> Result<(), RenderError> {
     let nv = mesh.positions.len();
     if mesh.normals.len() != nv {
-        return Err(RenderError::Mesh(format!(
-            "{} normals for {nv} positions",
-            mesh.normals.len()
-        )));
+        return Err(RenderError::Mesh(MeshProblem::NormalCount {
+            normals: mesh.normals.len(),
+            positions: nv,
+        }));
     }
     if let Some(t) = mesh
         .indices
         .iter()
         .position(|t| t.iter().any(|&i| i as usize >= nv))
     {
-        return Err(RenderError::Mesh(format!(
-            "triangle {t} indexes past {nv} vertices"
-        )));
+        return Err(RenderError::Mesh(MeshProblem::IndexOutOfRange {
+            triangle: t,
+            vertices: nv,
+        }));
     }
     let n = particles.position.len();
-    if [
+    let (velocity, density, id) = (
         particles.velocity.len(),
         particles.density.len(),
         particles.id.len(),
-    ] != [n; 3]
-    {
-        return Err(RenderError::Particles(
-            "position, velocity, density and id lengths differ".into(),
-        ));
+    );
+    if [velocity, density, id] != [n; 3] {
+        return Err(RenderError::Particles(ParticlesProblem::Lengths {
+            position: n,
+            velocity,
+            density,
+            id,
+        }));
     }
     if !(rest_density.is_finite() && rest_density > 0.0) {
-        return Err(RenderError::Particles(format!(
-            "rest density must be positive, got {rest_density}"
-        )));
+        return Err(RenderError::Particles(ParticlesProblem::RestDensity {
+            value: rest_density,
+        }));
     }
     Ok(())
 }

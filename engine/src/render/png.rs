@@ -24,6 +24,6 @@ pub fn encode_png_with(
             image.height(),
             ExtendedColorType::Rgb8,
         )
-        .map_err(|e| RenderError::Png(e.to_string()))?;
+        .map_err(RenderError::Png)?;
     Ok(out)
 }

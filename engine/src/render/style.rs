@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::RenderError;
+use super::{RenderError, StyleProblem};
 
 /// An sRGB colour, 8 bits per channel.
 pub type Rgb = [u8; 3];
@@ -148,25 +148,32 @@ impl Default for Style {
     }
 }
 
-fn bad(field: &'static str, reason: impl Into<String>) -> RenderError {
-    RenderError::Style {
-        field,
-        reason: reason.into(),
-    }
+/// Fewest and most colours in the water palette, one per shading band.
+pub const WATER_BANDS: (usize, usize) = (2, 4);
+
+fn bad(field: &'static str, problem: StyleProblem) -> RenderError {
+    RenderError::Style { field, problem }
 }
 
 fn in_range(field: &'static str, v: f32, lo: f32, hi: f32) -> Result<(), RenderError> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(bad(field, format!("must be in [{lo}, {hi}], got {v}")))
+        let problem = StyleProblem::OutOfRange {
+            value: v,
+            min: lo,
+            max: hi,
+        };
+        Err(bad(field, problem))
     }
 }
 
 impl Style {
     /// Parses a style from JSON; unknown fields are refused, missing ones take defaults.
     pub fn from_json(text: &str) -> Result<Style, RenderError> {
-        let style: Style = serde_json::from_str(text).map_err(|e| bad("style", e.to_string()))?;
+        let style: Style = serde_json::from_str(text).map_err(|e| RenderError::StyleJson {
+            message: e.to_string(),
+        })?;
         style.validate()?;
         Ok(style)
     }
@@ -180,25 +187,25 @@ impl Style {
     /// Checks every field's range, naming the first that is out of it.
     pub fn validate(&self) -> Result<(), RenderError> {
         let bands = self.palette.water.len();
-        if !(2..=4).contains(&bands) {
-            return Err(bad(
-                "palette.water",
-                format!("needs 2 to 4 colours, got {bands}"),
-            ));
+        let (min, max) = WATER_BANDS;
+        if !(min..=max).contains(&bands) {
+            let problem = StyleProblem::Bands {
+                count: bands,
+                min,
+                max,
+            };
+            return Err(bad("palette.water", problem));
         }
         let t = &self.band_thresholds;
         if t.len() + 1 != bands || t.windows(2).any(|w| w[0] >= w[1]) {
-            return Err(bad(
-                "band_thresholds",
-                "must be ascending, one fewer than palette.water",
-            ));
+            return Err(bad("band_thresholds", StyleProblem::Thresholds));
         }
         for &v in t {
             in_range("band_thresholds", v, -1.0, 1.0)?;
         }
         let l = self.light_dir;
         if !l.iter().all(|c| c.is_finite()) || l.iter().map(|c| c * c).sum::<f32>() < 1e-8 {
-            return Err(bad("light_dir", "must be a finite non-zero vector"));
+            return Err(bad("light_dir", StyleProblem::ZeroVector));
         }
         in_range("specular_threshold", self.specular_threshold, 0.0, 1.0)?;
         in_range("rim_threshold", self.rim_threshold, 0.0, 1.0)?;
