@@ -469,3 +469,114 @@ async fn a_step_whose_request_times_out_stops_computing() {
     assert_eq!(frame(res.json().await.unwrap()), f2 + 1);
     srv.stop().await;
 }
+
+/// Issue 12: `mesh.glb?cell_size=0.0001` was refused blaming `kernel_radius`, a parameter
+/// the client never passed (its default, twice the particle spacing, is what a tiny cell
+/// size makes too many cells wide). The error names `cell_size`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_tiny_cell_size_is_refused_naming_cell_size_not_kernel_radius() {
+    let srv = TestServer::start("cellsize", |_| {}).await;
+    let id = srv.create(json!({ "preset": "dam_break" })).await;
+    let res = srv
+        .get(&format!("/v1/sessions/{id}/mesh.glb?cell_size=0.0001"))
+        .await;
+    assert!(res.headers().contains_key("x-request-id"));
+    let body: Value = res.json().await.unwrap();
+    let e = &body["error"];
+    assert_eq!(e["code"], "invalid_field", "{body}");
+    assert_eq!(e["field"], "cell_size", "{body}");
+    let message = e["message"].as_str().unwrap();
+    assert!(!message.contains("kernel_radius"), "{message}");
+    assert!(message.contains("0.0001"), "{message}");
+    // Given both, the kernel radius is the one too many cells wide.
+    let res = srv
+        .get(&format!(
+            "/v1/sessions/{id}/mesh.glb?cell_size=0.0001&kernel_radius=0.05"
+        ))
+        .await;
+    assert_eq!(error_of(res, 422).await.1.as_deref(), Some("kernel_radius"));
+    srv.stop().await;
+}
+
+/// A 500 says "internal error" and the request id (also in `x-request-id`), never the
+/// server path that failed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_server_error_hides_its_detail_behind_a_request_id() {
+    let srv = TestServer::start("internal", |_| {}).await;
+    // Once the server is up (it made `jobs`), jobs can no longer create their directory:
+    // `jobs` becomes a file.
+    assert_eq!(srv.get("/healthz").await.status(), 200);
+    let jobs = srv.data_dir.join("jobs");
+    std::fs::remove_dir_all(&jobs).unwrap();
+    std::fs::write(&jobs, b"not a directory").unwrap();
+    let res = srv
+        .post_json("/v1/jobs", json!({ "scene": small_scene(), "frames": 1 }))
+        .await;
+    assert_eq!(res.status(), 500);
+    let header = res.headers()["x-request-id"].to_str().unwrap().to_string();
+    let text = res.text().await.unwrap();
+    let data_dir = srv.data_dir.to_str().unwrap();
+    assert!(!text.contains(data_dir), "{text}");
+    assert!(!text.contains("/jobs"), "{text}");
+    let body: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(body["error"]["code"], "internal", "{body}");
+    assert_eq!(body["error"]["message"], "internal error", "{body}");
+    assert_eq!(body["error"]["request_id"], header.as_str(), "{body}");
+    assert_eq!(header.len(), 16, "{header}");
+    // Each request has its own id.
+    let other = srv.get("/healthz").await;
+    assert_ne!(other.headers()["x-request-id"].to_str().unwrap(), header);
+    srv.stop().await;
+}
+
+async fn job_record(srv: &TestServer, url: &str) -> Value {
+    srv.get(url).await.json().await.unwrap()
+}
+
+/// A job that fails on a server error records "internal error", not the path it could
+/// not write: clients read job records.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_failed_job_record_names_no_server_path() {
+    let srv = TestServer::start("jobpath", |_| {}).await;
+    let res = srv
+        .post_json(
+            "/v1/jobs",
+            json!({ "scene": small_scene(), "frames": 2_000, "outputs": ["glb"] }),
+        )
+        .await;
+    assert_eq!(res.status(), 202);
+    let job: Value = res.json().await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    let url = format!("/v1/jobs/{id}");
+    let started = std::time::Instant::now();
+    while job_record(&srv, &url).await["frames_done"]
+        .as_u64()
+        .unwrap()
+        == 0
+    {
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "the job never wrote a frame"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+    // The job's directory becomes a file: its next write fails.
+    let dir = srv.data_dir.join("jobs").join(&id);
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::write(&dir, b"not a directory").unwrap();
+    let last = loop {
+        let r = job_record(&srv, &url).await;
+        if r["state"] != "running" && r["state"] != "queued" {
+            break r;
+        }
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "the job never stopped: {r}"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    };
+    assert_eq!(last["state"], "failed", "{last}");
+    let error = last["error"].as_str().unwrap();
+    assert_eq!(error, "internal error", "{last}");
+    srv.stop().await;
+}

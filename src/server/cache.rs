@@ -1,10 +1,33 @@
-//! Per-frame cache of derived outputs: the particle snapshot and encoded meshes (and
+//! Per-frame cache of derived outputs: the particle [`Snapshot`] and encoded meshes (and
 //! frames) keyed by their parameters. Everything is dropped when the frame moves on, and
 //! at most [`MAX_OUTPUTS`] encodings are kept per frame, so the cache cannot grow.
 
 use std::sync::Arc;
 
-use super::sessions::Snapshot;
+use toonwater_engine::sim::{Particles, Simulation};
+
+/// The particle state of one frame, copied out so that meshing and encoding never hold the
+/// simulation lock.
+#[derive(Debug)]
+pub struct Snapshot {
+    /// Frame number.
+    pub frame: u64,
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// The particles, copied.
+    pub particles: Particles,
+}
+
+impl Snapshot {
+    /// A copy of the simulation's current particles.
+    pub fn of(sim: &Simulation) -> Self {
+        Self {
+            frame: sim.frame(),
+            time: sim.time(),
+            particles: sim.particles().clone(),
+        }
+    }
+}
 
 /// Most encoded outputs kept for one frame (oldest dropped first).
 pub const MAX_OUTPUTS: usize = 8;

@@ -1,18 +1,51 @@
 //! Server configuration: the listen address, the data directory and every limit a request
-//! is checked against. Each is a flag of `toonwater serve` and an environment variable.
+//! is checked against. Each is a flag of `toonwater serve` and an environment variable;
+//! each default is a named constant that clap and `Default` both read.
 
-use std::net::SocketAddr;
+use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4};
 use std::path::PathBuf;
 use std::time::Duration;
+
+use axum::http::StatusCode;
+use toonwater_engine::scene::Limits;
+
+/// Default listen address: loopback only, port 8080.
+pub const DEFAULT_ADDR: SocketAddr = SocketAddr::V4(SocketAddrV4::new(Ipv4Addr::LOCALHOST, 8080));
+/// Default data directory, relative to the working directory.
+pub const DEFAULT_DATA_DIR: &str = "toonwater-data";
+/// Default [`ServerLimits::max_sessions`].
+pub const DEFAULT_MAX_SESSIONS: usize = 32;
+/// Default [`ServerLimits::max_particles`], particles.
+pub const DEFAULT_MAX_PARTICLES: usize = 200_000;
+/// Default [`ServerLimits::max_total_particles`], particles.
+pub const DEFAULT_MAX_TOTAL_PARTICLES: usize = 1_000_000;
+/// Default [`ServerLimits::max_grid_cells`]: the engine's default, cells.
+pub const DEFAULT_MAX_GRID_CELLS: usize = Limits::DEFAULT.max_grid_cells;
+/// Default [`ServerLimits::max_image_pixels`]: 2048 × 2048, pixels.
+pub const DEFAULT_MAX_IMAGE_PIXELS: u64 = 4_194_304;
+/// Default [`ServerLimits::max_frames_per_step`], frames.
+pub const DEFAULT_MAX_FRAMES_PER_STEP: u64 = 1_000;
+/// Default [`ServerLimits::max_frames_per_job`], frames.
+pub const DEFAULT_MAX_FRAMES_PER_JOB: u64 = 2_000;
+/// Default [`ServerLimits::max_active_jobs`], jobs.
+pub const DEFAULT_MAX_ACTIVE_JOBS: usize = 8;
+/// Default [`ServerLimits::max_streams`], streams.
+pub const DEFAULT_MAX_STREAMS: usize = 64;
+/// Default [`ServerLimits::max_body_bytes`]: 1 MiB, bytes.
+pub const DEFAULT_MAX_BODY_BYTES: usize = 1 << 20;
+/// Default [`ServerLimits::request_timeout_s`], seconds.
+pub const DEFAULT_REQUEST_TIMEOUT_S: u64 = 60;
+/// Default [`ServerLimits::compute_slots`]: 0, one per core.
+pub const DEFAULT_COMPUTE_SLOTS: usize = 0;
 
 /// Settings of one server. `Config::default()` is what `toonwater serve` runs with.
 #[derive(Clone, Debug, clap::Args)]
 pub struct Config {
     /// Address to listen on.
-    #[arg(long, env = "TOONWATER_ADDR", default_value = "127.0.0.1:8080")]
+    #[arg(long, env = "TOONWATER_ADDR", default_value_t = DEFAULT_ADDR)]
     pub addr: SocketAddr,
     /// Directory where jobs keep their state and outputs (created if missing).
-    #[arg(long, env = "TOONWATER_DATA_DIR", default_value = "toonwater-data")]
+    #[arg(long, env = "TOONWATER_DATA_DIR", default_value = DEFAULT_DATA_DIR)]
     pub data_dir: PathBuf,
     /// Limits on what requests may ask for.
     #[command(flatten)]
@@ -24,45 +57,61 @@ pub struct Config {
 #[derive(Clone, Debug, clap::Args)]
 pub struct ServerLimits {
     /// Most live sessions (429 past it).
-    #[arg(long, env = "TOONWATER_MAX_SESSIONS", default_value_t = 32)]
+    #[arg(long, env = "TOONWATER_MAX_SESSIONS", default_value_t = DEFAULT_MAX_SESSIONS)]
     pub max_sessions: usize,
     /// Most particles one session's scene may ever hold (422 past it).
-    #[arg(long, env = "TOONWATER_MAX_PARTICLES", default_value_t = 200_000)]
+    #[arg(long, env = "TOONWATER_MAX_PARTICLES", default_value_t = DEFAULT_MAX_PARTICLES)]
     pub max_particles: usize,
     /// Most particles over all live sessions together (429 past it).
     #[arg(
         long,
         env = "TOONWATER_MAX_TOTAL_PARTICLES",
-        default_value_t = 1_000_000
+        default_value_t = DEFAULT_MAX_TOTAL_PARTICLES
     )]
     pub max_total_particles: usize,
     /// Most neighbour-grid cells of a scene (422 past it); each costs 4 bytes.
-    #[arg(long, env = "TOONWATER_MAX_GRID_CELLS", default_value_t = 16_000_000)]
+    #[arg(long, env = "TOONWATER_MAX_GRID_CELLS", default_value_t = DEFAULT_MAX_GRID_CELLS)]
     pub max_grid_cells: usize,
     /// Most pixels (width × height) of a rendered frame (422 past it).
-    #[arg(long, env = "TOONWATER_MAX_IMAGE_PIXELS", default_value_t = 4_194_304)]
+    #[arg(
+        long,
+        env = "TOONWATER_MAX_IMAGE_PIXELS",
+        default_value_t = DEFAULT_MAX_IMAGE_PIXELS
+    )]
     pub max_image_pixels: u64,
     /// Most frames one `step` request may advance (422 past it).
-    #[arg(long, env = "TOONWATER_MAX_FRAMES_PER_STEP", default_value_t = 1_000)]
+    #[arg(
+        long,
+        env = "TOONWATER_MAX_FRAMES_PER_STEP",
+        default_value_t = DEFAULT_MAX_FRAMES_PER_STEP
+    )]
     pub max_frames_per_step: u64,
     /// Most frames one job may simulate (422 past it).
-    #[arg(long, env = "TOONWATER_MAX_FRAMES_PER_JOB", default_value_t = 2_000)]
+    #[arg(
+        long,
+        env = "TOONWATER_MAX_FRAMES_PER_JOB",
+        default_value_t = DEFAULT_MAX_FRAMES_PER_JOB
+    )]
     pub max_frames_per_job: u64,
     /// Most jobs queued or running at once (429 past it).
-    #[arg(long, env = "TOONWATER_MAX_ACTIVE_JOBS", default_value_t = 8)]
+    #[arg(long, env = "TOONWATER_MAX_ACTIVE_JOBS", default_value_t = DEFAULT_MAX_ACTIVE_JOBS)]
     pub max_active_jobs: usize,
     /// Most WebSocket streams open at once over all sessions (429 past it).
-    #[arg(long, env = "TOONWATER_MAX_STREAMS", default_value_t = 64)]
+    #[arg(long, env = "TOONWATER_MAX_STREAMS", default_value_t = DEFAULT_MAX_STREAMS)]
     pub max_streams: usize,
     /// Largest request body, bytes (413 past it).
-    #[arg(long, env = "TOONWATER_MAX_BODY_BYTES", default_value_t = 1 << 20)]
+    #[arg(long, env = "TOONWATER_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
     pub max_body_bytes: usize,
     /// Longest a request may take, seconds (408 past it). WebSocket streams are not bound
     /// by it once upgraded.
-    #[arg(long, env = "TOONWATER_REQUEST_TIMEOUT_S", default_value_t = 60)]
+    #[arg(
+        long,
+        env = "TOONWATER_REQUEST_TIMEOUT_S",
+        default_value_t = DEFAULT_REQUEST_TIMEOUT_S
+    )]
     pub request_timeout_s: u64,
     /// Most CPU tasks (steps, meshes, frames) computing at once; 0 means one per core.
-    #[arg(long, env = "TOONWATER_COMPUTE_SLOTS", default_value_t = 0)]
+    #[arg(long, env = "TOONWATER_COMPUTE_SLOTS", default_value_t = DEFAULT_COMPUTE_SLOTS)]
     pub compute_slots: usize,
 }
 
@@ -80,23 +129,31 @@ impl ServerLimits {
             std::thread::available_parallelism().map_or(2, |n| n.get())
         }
     }
+
+    /// The engine's limits a scene is validated against.
+    pub fn scene_limits(&self) -> Limits {
+        Limits {
+            max_particles: self.max_particles,
+            max_grid_cells: self.max_grid_cells,
+        }
+    }
 }
 
 impl Default for ServerLimits {
     fn default() -> Self {
         Self {
-            max_sessions: 32,
-            max_particles: 200_000,
-            max_total_particles: 1_000_000,
-            max_grid_cells: 16_000_000,
-            max_image_pixels: 4_194_304,
-            max_frames_per_step: 1_000,
-            max_frames_per_job: 2_000,
-            max_active_jobs: 8,
-            max_streams: 64,
-            max_body_bytes: 1 << 20,
-            request_timeout_s: 60,
-            compute_slots: 0,
+            max_sessions: DEFAULT_MAX_SESSIONS,
+            max_particles: DEFAULT_MAX_PARTICLES,
+            max_total_particles: DEFAULT_MAX_TOTAL_PARTICLES,
+            max_grid_cells: DEFAULT_MAX_GRID_CELLS,
+            max_image_pixels: DEFAULT_MAX_IMAGE_PIXELS,
+            max_frames_per_step: DEFAULT_MAX_FRAMES_PER_STEP,
+            max_frames_per_job: DEFAULT_MAX_FRAMES_PER_JOB,
+            max_active_jobs: DEFAULT_MAX_ACTIVE_JOBS,
+            max_streams: DEFAULT_MAX_STREAMS,
+            max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+            request_timeout_s: DEFAULT_REQUEST_TIMEOUT_S,
+            compute_slots: DEFAULT_COMPUTE_SLOTS,
         }
     }
 }
@@ -104,9 +161,122 @@ impl Default for ServerLimits {
 impl Default for Config {
     fn default() -> Self {
         Self {
-            addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
-            data_dir: PathBuf::from("toonwater-data"),
+            addr: DEFAULT_ADDR,
+            data_dir: PathBuf::from(DEFAULT_DATA_DIR),
             limits: ServerLimits::default(),
+        }
+    }
+}
+
+/// A limit a request can pass: the configured ones, and the surface stage's own cell
+/// budget. Each maps to the status its errors answer with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Limit {
+    /// [`ServerLimits::max_sessions`].
+    MaxSessions,
+    /// [`ServerLimits::max_particles`].
+    MaxParticles,
+    /// [`ServerLimits::max_total_particles`].
+    MaxTotalParticles,
+    /// [`ServerLimits::max_grid_cells`].
+    MaxGridCells,
+    /// [`ServerLimits::max_image_pixels`].
+    MaxImagePixels,
+    /// [`ServerLimits::max_frames_per_step`].
+    MaxFramesPerStep,
+    /// [`ServerLimits::max_frames_per_job`].
+    MaxFramesPerJob,
+    /// [`ServerLimits::max_active_jobs`].
+    MaxActiveJobs,
+    /// [`ServerLimits::max_streams`].
+    MaxStreams,
+    /// [`ServerLimits::max_body_bytes`].
+    MaxBodyBytes,
+    /// [`ServerLimits::request_timeout_s`].
+    RequestTimeout,
+    /// The surface stage's `SurfaceParams::max_cells` (not a flag).
+    SurfaceMaxCells,
+}
+
+impl Limit {
+    /// The limit's name in error bodies: its flag with `_` for `-`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Limit::MaxSessions => "max_sessions",
+            Limit::MaxParticles => "max_particles",
+            Limit::MaxTotalParticles => "max_total_particles",
+            Limit::MaxGridCells => "max_grid_cells",
+            Limit::MaxImagePixels => "max_image_pixels",
+            Limit::MaxFramesPerStep => "max_frames_per_step",
+            Limit::MaxFramesPerJob => "max_frames_per_job",
+            Limit::MaxActiveJobs => "max_active_jobs",
+            Limit::MaxStreams => "max_streams",
+            Limit::MaxBodyBytes => "max_body_bytes",
+            Limit::RequestTimeout => "request_timeout_s",
+            Limit::SurfaceMaxCells => "surface_max_cells",
+        }
+    }
+
+    /// The status a request past it gets: 429 for what other requests hold (come back
+    /// later), 413 for the body, 408 for time, 422 for what the request itself asked.
+    pub fn status(self) -> StatusCode {
+        match self {
+            Limit::MaxSessions
+            | Limit::MaxTotalParticles
+            | Limit::MaxActiveJobs
+            | Limit::MaxStreams => StatusCode::TOO_MANY_REQUESTS,
+            Limit::MaxBodyBytes => StatusCode::PAYLOAD_TOO_LARGE,
+            Limit::RequestTimeout => StatusCode::REQUEST_TIMEOUT,
+            Limit::MaxParticles
+            | Limit::MaxGridCells
+            | Limit::MaxImagePixels
+            | Limit::MaxFramesPerStep
+            | Limit::MaxFramesPerJob
+            | Limit::SurfaceMaxCells => StatusCode::UNPROCESSABLE_ENTITY,
+        }
+    }
+
+    /// Every limit, in the order of [`ServerLimits`]' fields.
+    pub const ALL: [Limit; 12] = [
+        Limit::MaxSessions,
+        Limit::MaxParticles,
+        Limit::MaxTotalParticles,
+        Limit::MaxGridCells,
+        Limit::MaxImagePixels,
+        Limit::MaxFramesPerStep,
+        Limit::MaxFramesPerJob,
+        Limit::MaxActiveJobs,
+        Limit::MaxStreams,
+        Limit::MaxBodyBytes,
+        Limit::RequestTimeout,
+        Limit::SurfaceMaxCells,
+    ];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::{Args, Command, FromArgMatches};
+
+    #[test]
+    fn the_flags_default_to_what_default_gives() {
+        let matches = ServerLimits::augment_args(Command::new("serve")).get_matches_from(["serve"]);
+        let parsed = ServerLimits::from_arg_matches(&matches).unwrap();
+        // ServerLimits has no PartialEq; its Debug form shows every field.
+        assert_eq!(
+            format!("{parsed:?}"),
+            format!("{:?}", ServerLimits::default())
+        );
+    }
+
+    #[test]
+    fn every_configured_limit_is_named_after_its_flag() {
+        let cmd = ServerLimits::augment_args(Command::new("serve"));
+        let flags: Vec<&str> = cmd.get_arguments().map(|a| a.get_id().as_str()).collect();
+        for limit in Limit::ALL {
+            if limit != Limit::SurfaceMaxCells {
+                assert!(flags.contains(&limit.name()), "{limit:?}: {flags:?}");
+            }
         }
     }
 }

@@ -1,10 +1,15 @@
 //! The one error type of the API: every failure a handler returns becomes a status and the
-//! body `{"error": {"code", "message", "field"?, "limit"?}}`.
+//! body `{"error": {"code", "message", "field"?, "limit"?, "request_id"?}}`. The status
+//! and code follow from the variant alone; engine errors are mapped by their variants and
+//! data, never by their text. A server error's body says "internal error" and carries the
+//! request id; its detail goes to the log under that id.
 
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
+use super::config::Limit;
+use super::request_id::RequestId;
 use toonwater_engine::scene::SceneError;
 use toonwater_engine::sim::SimError;
 use toonwater_engine::surface::SurfaceError;
@@ -24,15 +29,18 @@ pub enum ApiError {
         /// What is wrong with it.
         message: String,
     },
-    /// A request asked past a configured limit: 413, 422 or 429 `limit_exceeded`, with the
-    /// limit's name.
+    /// A request asked past a limit: `limit_exceeded` with the limit's name, at the
+    /// status the limit answers with ([`Limit::status`]).
     #[error("{message}")]
     Limit {
-        /// 413, 422 or 429.
-        status: StatusCode,
-        /// Name of the limit (the flag, with `_`).
-        limit: &'static str,
-        /// What was asked and what the limit is.
+        /// Which limit.
+        limit: Limit,
+        /// What the request asked for, in the limit's unit, when it is known (a body cut
+        /// off at the limit, or a request that ran out of time, has no asked value).
+        asked: Option<u64>,
+        /// The limit, in its unit.
+        max: u64,
+        /// What was asked and what the limit is, for people.
         message: String,
     },
     /// No such session, job, file or route (404 `not_found`).
@@ -60,8 +68,10 @@ pub enum ApiError {
     /// A feature this build does not have yet (501 `not_implemented`).
     #[error("{0}")]
     NotImplemented(String),
-    /// A bug or an I/O failure on the server (500 `internal`). Never caused by input.
-    #[error("{0}")]
+    /// A bug or an I/O failure on the server (500 `internal`), never caused by input. The
+    /// detail (which may name server paths) is for the log only: the error reads
+    /// "internal error" wherever it is shown.
+    #[error("internal error")]
     Internal(String),
 }
 
@@ -78,6 +88,8 @@ struct Inner<'a> {
     field: Option<&'a str>,
     #[serde(skip_serializing_if = "Option::is_none")]
     limit: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    request_id: Option<String>,
 }
 
 impl ApiError {
@@ -89,11 +101,12 @@ impl ApiError {
         }
     }
 
-    /// A limit error.
-    pub fn limit(status: StatusCode, limit: &'static str, message: impl Into<String>) -> Self {
+    /// A request past `limit`: it asked for `asked` (when known), the limit is `max`.
+    pub fn limit(limit: Limit, asked: Option<u64>, max: u64, message: impl Into<String>) -> Self {
         ApiError::Limit {
-            status,
             limit,
+            asked,
+            max,
             message: message.into(),
         }
     }
@@ -103,7 +116,7 @@ impl ApiError {
         match self {
             ApiError::InvalidJson(_) => (StatusCode::BAD_REQUEST, "invalid_json"),
             ApiError::InvalidField { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "invalid_field"),
-            ApiError::Limit { status, .. } => (*status, "limit_exceeded"),
+            ApiError::Limit { limit, .. } => (limit.status(), "limit_exceeded"),
             ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "not_found"),
             ApiError::Conflict(_) => (StatusCode::CONFLICT, "conflict"),
             ApiError::Simulation(_) => (StatusCode::CONFLICT, "simulation_failed"),
@@ -114,8 +127,17 @@ impl ApiError {
         }
     }
 
-    /// Maps a scene error under the JSON path `prefix` (`scene` or `overrides`); a
-    /// too-many-particles scene is a limit error.
+    /// What the server log should say: the internal detail of a server error, the
+    /// client's message otherwise.
+    pub fn detail(&self) -> String {
+        match self {
+            ApiError::Internal(detail) => detail.clone(),
+            other => other.to_string(),
+        }
+    }
+
+    /// Maps a scene error under the JSON path `prefix` (`scene`, `preset` or
+    /// `overrides`); a scene past the particle or grid-cell limit is a limit error.
     pub fn from_scene(prefix: &str, e: SceneError) -> Self {
         let join = |f: &str| {
             let f = f.trim_start_matches('.');
@@ -128,41 +150,41 @@ impl ApiError {
             }
         };
         match &e {
-            SceneError::TooManyParticles { .. } => ApiError::limit(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "max_particles",
+            SceneError::TooManyParticles { count, limit, .. } => ApiError::limit(
+                Limit::MaxParticles,
+                Some(*count),
+                *limit as u64,
                 format!("{prefix}: {e}"),
             ),
-            SceneError::Parse { path, message } => {
-                // The line and column are of the JSON the server rebuilt, not the client's.
-                let message = message.split(" at line ").next().unwrap_or(message);
-                ApiError::field(join(path), message)
+            SceneError::TooManyGridCells { cells, limit, .. } => ApiError::limit(
+                Limit::MaxGridCells,
+                Some(*cells),
+                *limit as u64,
+                format!("{prefix}: {e}"),
+            ),
+            // The line and column are of the JSON the server rebuilt, not the client's:
+            // the message goes without them.
+            SceneError::Parse { path, message, .. } => ApiError::field(join(path), message),
+            SceneError::Invalid { field, problem } => {
+                ApiError::field(join(field), problem.to_string())
             }
-            SceneError::Invalid { field, reason } if reason.contains("grid cells") => {
-                ApiError::limit(
-                    StatusCode::UNPROCESSABLE_ENTITY,
-                    "max_grid_cells",
-                    format!("{}: {reason}", join(field)),
-                )
+            SceneError::UnknownPreset { .. } | SceneError::ScaledDamBreak { .. } => {
+                ApiError::field("preset", e.to_string())
             }
-            SceneError::Invalid { field, reason } => ApiError::field(join(field), reason.clone()),
-            SceneError::UnknownPreset { .. } => ApiError::field("preset", e.to_string()),
         }
     }
 
-    /// Maps a surface error: bad parameters name the query parameter, the rest is a state
-    /// the mesh cannot be made from.
+    /// Maps a surface error: a bad parameter names the query parameter, the cell budget is
+    /// a limit, a broken invariant is internal, the rest is a state the mesh cannot be made
+    /// from.
     pub fn from_surface(e: SurfaceError) -> Self {
+        if let Some(param) = e.param() {
+            return ApiError::field(param, e.to_string());
+        }
         match e {
-            SurfaceError::InvalidParams(what) => {
-                let field = what.split_whitespace().next().unwrap_or("surface");
-                ApiError::field(field, what)
+            SurfaceError::TooManyCells { cells, max } => {
+                ApiError::limit(Limit::SurfaceMaxCells, Some(cells), max, e.to_string())
             }
-            SurfaceError::TooManyCells { .. } => ApiError::limit(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "surface_max_cells",
-                e.to_string(),
-            ),
             SurfaceError::Internal(_) => ApiError::Internal(e.to_string()),
             other => ApiError::Unprocessable(other.to_string()),
         }
@@ -172,12 +194,18 @@ impl ApiError {
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let (status, code) = self.status_code();
+        let request_id = RequestId::current().map(|id| id.to_string());
         if status.is_server_error() {
-            tracing::error!(%status, error = %self, "request failed");
+            tracing::error!(
+                request_id = request_id.as_deref().unwrap_or("-"),
+                %status,
+                error = %self.detail(),
+                "request failed"
+            );
         }
         let (field, limit) = match &self {
             ApiError::InvalidField { field, .. } => (Some(field.as_str()), None),
-            ApiError::Limit { limit, .. } => (None, Some(*limit)),
+            ApiError::Limit { limit, .. } => (None, Some(limit.name())),
             _ => (None, None),
         };
         let body = Body {
@@ -186,8 +214,42 @@ impl IntoResponse for ApiError {
                 message: self.to_string(),
                 field,
                 limit,
+                request_id,
             },
         };
         (status, axum::Json(body)).into_response()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use toonwater_engine::scene::{Limits, Scene, validate};
+
+    #[test]
+    fn an_internal_error_reads_as_internal_error_wherever_it_is_shown() {
+        let e = ApiError::Internal("cannot write /srv/data/jobs/j1/job.json: disk full".into());
+        assert_eq!(e.to_string(), "internal error");
+        assert!(e.detail().contains("/srv/data"));
+        assert_eq!(e.status_code().0, StatusCode::INTERNAL_SERVER_ERROR);
+    }
+
+    #[test]
+    fn scene_limits_map_by_variant_to_their_limit() {
+        let scene = Scene::from_json(
+            r#"{"domain": {"min": [0, 0, 0], "max": [100, 100, 100]},
+                "fluid": {"particle_spacing": 0.02, "kernel_ratio": 1.7}}"#,
+        )
+        .unwrap();
+        let e = validate(&scene, &Limits::default()).unwrap_err();
+        match ApiError::from_scene("scene", e) {
+            ApiError::Limit {
+                limit: Limit::MaxGridCells,
+                asked: Some(asked),
+                max,
+                ..
+            } => assert!(asked > max && max == Limits::DEFAULT.max_grid_cells as u64),
+            other => panic!("{other:?}"),
+        }
     }
 }

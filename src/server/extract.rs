@@ -3,20 +3,22 @@
 //! errors from layers (body limit, timeout, 405) the same shape.
 
 use axum::body::Bytes;
-use axum::extract::{FromRequest, FromRequestParts, Request};
+use axum::extract::{FromRequest, FromRequestParts, Request, State};
 use axum::http::{StatusCode, header, request::Parts};
 use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 
+use super::AppState;
+use super::config::Limit;
 use super::error::ApiError;
 
 /// A JSON body, deserialised with the failing field's path named.
 pub struct ApiJson<T>(pub T);
 
-impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
+impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     type Rejection = ApiError;
 
-    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+    async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
         let json_type = req
             .headers()
             .get(header::CONTENT_TYPE)
@@ -36,7 +38,7 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
         let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
             let status = rejection.status();
             if status == StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::limit(status, "max_body_bytes", "the request body is too large")
+                body_too_large(state)
             } else {
                 ApiError::Status {
                     status,
@@ -91,9 +93,20 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for ApiQuery<T> {
     }
 }
 
+/// The body is longer than `max_body_bytes` (its length is unknown: reading stopped there).
+fn body_too_large(state: &AppState) -> ApiError {
+    let max = state.config.limits.max_body_bytes;
+    ApiError::limit(
+        Limit::MaxBodyBytes,
+        None,
+        max as u64,
+        format!("the request body is larger than the limit of {max} bytes"),
+    )
+}
+
 /// Gives any error response that is not already JSON (from tower layers: body limit,
 /// timeout; from axum: 405) the API's error shape.
-pub async fn json_errors(response: Response) -> Response {
+pub async fn json_errors(State(state): State<AppState>, response: Response) -> Response {
     let status = response.status();
     let is_json = response
         .headers()
@@ -103,14 +116,16 @@ pub async fn json_errors(response: Response) -> Response {
         return response;
     }
     let error = match status {
-        StatusCode::PAYLOAD_TOO_LARGE => {
-            ApiError::limit(status, "max_body_bytes", "the request body is too large")
+        StatusCode::PAYLOAD_TOO_LARGE => body_too_large(&state),
+        StatusCode::REQUEST_TIMEOUT => {
+            let max = state.config.limits.request_timeout_s;
+            ApiError::limit(
+                Limit::RequestTimeout,
+                None,
+                max,
+                format!("the request took longer than the request timeout of {max} s"),
+            )
         }
-        StatusCode::REQUEST_TIMEOUT => ApiError::limit(
-            status,
-            "request_timeout_s",
-            "the request took longer than the request timeout",
-        ),
         StatusCode::METHOD_NOT_ALLOWED => ApiError::Status {
             status,
             code: "method_not_allowed",

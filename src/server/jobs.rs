@@ -16,20 +16,19 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Instant, SystemTime};
 
-use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::AppState;
 use super::compute::Priority;
-use super::config::ServerLimits;
+use super::config::{Limit, ServerLimits};
 use super::error::ApiError;
 use super::outputs::MeshQuery;
 use super::render::{FrameParams, FrameQuery, render_png};
 use super::scene_input::resolve_scene;
 use super::sessions::lock;
 use toonwater_engine::export::encode_glb;
-use toonwater_engine::scene::{Limits, validate};
+use toonwater_engine::scene::validate;
 use toonwater_engine::sim::Simulation;
 use toonwater_engine::surface::extract;
 
@@ -248,7 +247,7 @@ impl Jobs {
             });
             if interrupted {
                 job.update(|_| {})
-                    .map_err(|e| std::io::Error::other(e.to_string()))?;
+                    .map_err(|e| std::io::Error::other(e.detail()))?;
             }
             map.insert(record.id.clone(), job);
         }
@@ -281,8 +280,9 @@ impl Jobs {
         }
         if spec.frames > limits.max_frames_per_job {
             return Err(ApiError::limit(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "max_frames_per_job",
+                Limit::MaxFramesPerJob,
+                Some(spec.frames),
+                limits.max_frames_per_job,
                 format!(
                     "frames: {} is more than the limit of {} per job",
                     spec.frames, limits.max_frames_per_job
@@ -300,12 +300,8 @@ impl Jobs {
             spec.scene.as_ref(),
             spec.overrides.as_ref(),
         )?;
-        let engine_limits = Limits {
-            max_particles: limits.max_particles,
-            max_grid_cells: limits.max_grid_cells,
-        };
-        let valid =
-            validate(&scene, &engine_limits).map_err(|e| ApiError::from_scene(prefix, e))?;
+        let valid = validate(&scene, &limits.scene_limits())
+            .map_err(|e| ApiError::from_scene(prefix, e))?;
         spec.surface
             .clone()
             .unwrap_or_default()
@@ -320,11 +316,7 @@ impl Jobs {
         let mut map = lock(&self.map);
         let active = map.values().filter(|j| j.record().state.active()).count();
         if active >= limits.max_active_jobs {
-            return Err(ApiError::limit(
-                StatusCode::TOO_MANY_REQUESTS,
-                "max_active_jobs",
-                format!("{active} jobs are queued or running, the limit"),
-            ));
+            return Err(too_many_jobs(active, limits));
         }
         let now = SystemTime::now()
             .duration_since(SystemTime::UNIX_EPOCH)
@@ -378,11 +370,7 @@ impl Jobs {
         }
         let active = map.values().filter(|j| j.record().state.active()).count();
         if active >= limits.max_active_jobs {
-            return Err(ApiError::limit(
-                StatusCode::TOO_MANY_REQUESTS,
-                "max_active_jobs",
-                format!("{active} jobs are queued or running, the limit"),
-            ));
+            return Err(too_many_jobs(active, limits));
         }
         if job.busy.load(Ordering::Acquire) {
             return Err(ApiError::Conflict(format!(
@@ -416,6 +404,16 @@ impl Jobs {
     }
 }
 
+/// `active` jobs are queued or running, as many as `max_active_jobs` allows.
+fn too_many_jobs(active: usize, limits: &ServerLimits) -> ApiError {
+    ApiError::limit(
+        Limit::MaxActiveJobs,
+        Some(active as u64 + 1),
+        limits.max_active_jobs as u64,
+        format!("{active} jobs are queued or running, the limit"),
+    )
+}
+
 /// Runs a queued job to its end. Each frame is one task on the compute pool, so jobs share
 /// the CPU with sessions frame by frame.
 pub async fn run(state: AppState, job: Arc<Job>) {
@@ -436,12 +434,17 @@ pub async fn run(state: AppState, job: Arc<Job>) {
                 } else {
                     JobState::Failed
                 };
+                // Clients read the record: a server error's detail (it may name paths in
+                // the data directory) goes to the log, the record says "internal error".
+                if e.status_code().0.is_server_error() {
+                    tracing::error!(job = %r.id, error = %e.detail(), "job failed");
+                }
                 r.error = Some(e.to_string());
             }
         }
     });
     if let Err(e) = result {
-        tracing::error!(job = %job.record().id, error = %e, "cannot save job record");
+        tracing::error!(job = %job.record().id, error = %e.detail(), "cannot save job record");
     }
     job.busy.store(false, Ordering::Release);
 }
@@ -455,10 +458,7 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
         spec.scene.as_ref(),
         spec.overrides.as_ref(),
     )?;
-    let limits = Limits {
-        max_particles: state.config.limits.max_particles,
-        max_grid_cells: state.config.limits.max_grid_cells,
-    };
+    let limits = state.config.limits.scene_limits();
     let mut sim = state
         .compute
         .run_as(Priority::Background, move || {

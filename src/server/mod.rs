@@ -4,7 +4,8 @@
 //! - [`run`] serves an [`app`] on a listener until a shutdown future resolves, so tests
 //!   start and stop real servers on port 0.
 //! - `config`: flags and environment variables (address, data directory, limits).
-//! - `error`: [`ApiError`], the one error type, and its JSON shape.
+//! - `error`: [`ApiError`], the one error type, and its JSON shape; `request_id`: the id
+//!   every response carries and every server error is logged under.
 //! - `extract`: JSON and query extractors whose rejections use that shape.
 //! - `sessions`: the session store; `cache`: per-frame derived outputs;
 //!   `outputs`: particles and meshes; `render`: frames.
@@ -22,6 +23,7 @@ pub mod jobs;
 pub mod metrics;
 pub mod outputs;
 pub mod render;
+pub mod request_id;
 pub mod routes;
 mod scene_input;
 pub mod sessions;
@@ -104,7 +106,10 @@ pub fn app(state: AppState) -> Router {
             limits.request_timeout(),
         ))
         // Outside the limit and timeout layers, so their errors get the JSON shape too.
-        .layer(axum::middleware::map_response(extract::json_errors))
+        .layer(axum::middleware::map_response_with_state(
+            state.clone(),
+            extract::json_errors,
+        ))
         .layer(axum::middleware::from_fn_with_state(state.clone(), count))
         .layer(CorsLayer::permissive())
         // One INFO line per request: its method, path, status and latency.
@@ -113,6 +118,8 @@ pub fn app(state: AppState) -> Router {
                 .make_span_with(DefaultMakeSpan::new().level(Level::INFO))
                 .on_response(DefaultOnResponse::new().level(Level::INFO)),
         )
+        // Outermost: every response, and every log line of the request, has the id.
+        .layer(axum::middleware::from_fn(request_id::middleware))
         .with_state(state)
 }
 

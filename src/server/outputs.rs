@@ -5,9 +5,10 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use super::cache::Snapshot;
 use super::compute::Compute;
 use super::error::ApiError;
-use super::sessions::{Session, Snapshot, lock};
+use super::sessions::{Session, lock};
 use toonwater_engine::export::encode_glb;
 use toonwater_engine::surface::{SurfaceOverrides, SurfaceParams, extract};
 

@@ -4,10 +4,10 @@
 
 use std::sync::Arc;
 
-use axum::http::StatusCode;
 use serde::Deserialize;
 
 use super::compute::Compute;
+use super::config::Limit;
 use super::error::ApiError;
 use super::sessions::{Session, lock};
 use toonwater_engine::mesh::Mesh;
@@ -69,8 +69,9 @@ impl FrameQuery {
         let pixels = w as u64 * h as u64;
         if pixels > max_pixels {
             return Err(ApiError::limit(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "max_image_pixels",
+                Limit::MaxImagePixels,
+                Some(pixels),
+                max_pixels,
                 format!("{w}×{h} = {pixels} pixels is more than the limit of {max_pixels}"),
             ));
         }
@@ -103,13 +104,9 @@ pub fn from_render(e: RenderError) -> ApiError {
     match &e {
         RenderError::ImageSize { field, .. } => ApiError::field(*field, e.to_string()),
         RenderError::Camera(_) => ApiError::field("camera", e.to_string()),
+        RenderError::StyleJson { .. } => ApiError::field("style", e.to_string()),
         RenderError::Style { field, .. } => {
-            let field = if *field == "style" {
-                "style".to_string()
-            } else {
-                format!("style.{field}")
-            };
-            ApiError::field(field, e.to_string())
+            ApiError::field(format!("style.{field}"), e.to_string())
         }
         RenderError::Png(_) => ApiError::Internal(e.to_string()),
         _ => ApiError::Unprocessable(e.to_string()),

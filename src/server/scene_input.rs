@@ -1,10 +1,11 @@
-//! Scenes as requests give them: a preset name (or `scaled_dam_break:N`) or a full scene,
-//! with optional overrides merged in, parsed with the offending field named.
+//! Scenes as requests give them: a preset name (or `scaled_dam_break:N`, parsed by the
+//! engine's `named_scene`) or a full scene, with optional overrides merged in, parsed with
+//! the offending field named.
 
 use serde_json::Value;
 
 use super::error::ApiError;
-use toonwater_engine::scene::{Scene, preset, preset_names, scaled_dam_break};
+use toonwater_engine::scene::{Scene, named_scene};
 
 /// Resolves a create (or job) body to a scene. `preset` names a built-in scene.
 pub fn resolve_scene(
@@ -21,15 +22,7 @@ pub fn resolve_scene(
         }
         (None, None) => return Err(ApiError::field("preset", "give `preset` or `scene`")),
         (Some(name), None) => {
-            let scene = preset(name).or_else(|| scaled(name)?).ok_or_else(|| {
-                ApiError::field(
-                    "preset",
-                    format!(
-                        "unknown preset `{name}`; known: {}, scaled_dam_break:N",
-                        preset_names().join(", ")
-                    ),
-                )
-            })?;
+            let scene = named_scene(name).map_err(|e| ApiError::from_scene("preset", e))?;
             serde_json::to_value(scene).map_err(|e| ApiError::Internal(e.to_string()))?
         }
         (None, Some(v)) => v.clone(),
@@ -48,18 +41,6 @@ pub fn resolve_scene(
             .map_err(|e| ApiError::from_scene(prefix, e))?
     };
     Ok((scene, prefix))
-}
-
-/// `scaled_dam_break:N`, bounded so that the name alone cannot ask for a huge scene (the
-/// particle limit is checked later, but the lattice is sized from N).
-fn scaled(name: &str) -> Option<Option<Scene>> {
-    let n = name.strip_prefix("scaled_dam_break:")?;
-    Some(
-        n.parse::<usize>()
-            .ok()
-            .filter(|n| (100..=10_000_000).contains(n))
-            .map(scaled_dam_break),
-    )
 }
 
 /// JSON merge patch (RFC 7386 without `null` deletes: a null replaces).

@@ -8,16 +8,15 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::SystemTime;
 
-use axum::http::StatusCode;
 use serde::Serialize;
 use tokio::sync::watch;
 
 use super::cache::FrameCache;
-use super::config::ServerLimits;
+pub use super::cache::Snapshot;
+use super::config::{Limit, ServerLimits};
 use super::error::ApiError;
-use toonwater_engine::scene::FluidParams;
-use toonwater_engine::scene::{Limits, Scene, validate};
-use toonwater_engine::sim::{FrameReport, Health, Particles, Simulation};
+use toonwater_engine::scene::{FluidParams, Scene, validate};
+use toonwater_engine::sim::{FrameReport, Health, Simulation};
 
 /// How a running session paces itself.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -64,29 +63,6 @@ pub struct SessionStatus {
     pub created_unix_s: u64,
 }
 
-/// The particle state of one frame, copied out so that meshing and encoding never hold the
-/// simulation lock.
-#[derive(Debug)]
-pub struct Snapshot {
-    /// Frame number.
-    pub frame: u64,
-    /// Simulated time, seconds.
-    pub time: f64,
-    /// The particles, copied.
-    pub particles: Particles,
-}
-
-impl Snapshot {
-    /// A copy of the simulation's current particles.
-    pub fn of(sim: &Simulation) -> Self {
-        Self {
-            frame: sim.frame(),
-            time: sim.time(),
-            particles: sim.particles().clone(),
-        }
-    }
-}
-
 /// One simulation session.
 pub struct Session {
     /// Session id (`s` and a number).
@@ -123,27 +99,22 @@ impl Session {
     /// Advances `frames` frames. Blocking: call it on the compute pool.
     pub fn step_blocking(&self, frames: u64) -> Result<SessionStatus, ApiError> {
         self.step_cancellable(frames, &AtomicBool::new(false))
+            .map(|(status, _)| status)
     }
 
     /// Advances up to `frames` frames, stopping early (with the frames done so far kept
     /// and published) once `cancel` is set: a request that timed out must not keep a
-    /// compute slot busy. Blocking: call it on the compute pool.
+    /// compute slot busy. Returns the status and whether it stopped early. Blocking: call
+    /// it on the compute pool.
     pub fn step_cancellable(
         &self,
         frames: u64,
         cancel: &AtomicBool,
-    ) -> Result<SessionStatus, ApiError> {
+    ) -> Result<(SessionStatus, bool), ApiError> {
         let mut sim = lock(&self.sim);
         for _ in 0..frames {
             if cancel.load(Ordering::Relaxed) {
-                return Err(ApiError::limit(
-                    StatusCode::REQUEST_TIMEOUT,
-                    "request_timeout_s",
-                    format!(
-                        "the step was stopped at frame {} when its request ended",
-                        sim.frame()
-                    ),
-                ));
+                return Ok((self.status(), true));
             }
             match sim.step_frame() {
                 Ok(report) => {
@@ -160,7 +131,7 @@ impl Session {
                 }
             }
         }
-        Ok(self.status())
+        Ok((self.status(), false))
     }
 
     fn publish(&self, sim: &Simulation, report: Option<&FrameReport>) {
@@ -255,11 +226,8 @@ impl Sessions {
     /// lattice): call it on the compute pool. `prefix` names where the scene came from in
     /// error messages (`scene` or `overrides`).
     pub fn create_blocking(&self, scene: Scene, prefix: &str) -> Result<Arc<Session>, ApiError> {
-        let limits = Limits {
-            max_particles: self.limits.max_particles,
-            max_grid_cells: self.limits.max_grid_cells,
-        };
-        let valid = validate(&scene, &limits).map_err(|e| ApiError::from_scene(prefix, e))?;
+        let valid = validate(&scene, &self.limits.scene_limits())
+            .map_err(|e| ApiError::from_scene(prefix, e))?;
         let max_particles = valid.max_particles;
         // Check the limits before the (possibly large) allocation, again after it under the
         // lock so that concurrent creations cannot both pass.
@@ -315,8 +283,9 @@ impl Sessions {
     ) -> Result<(), ApiError> {
         if map.len() >= self.limits.max_sessions {
             return Err(ApiError::limit(
-                StatusCode::TOO_MANY_REQUESTS,
-                "max_sessions",
+                Limit::MaxSessions,
+                Some(map.len() as u64 + 1),
+                self.limits.max_sessions as u64,
                 format!(
                     "{} sessions are live, the limit; delete one first",
                     map.len()
@@ -326,8 +295,9 @@ impl Sessions {
         let used: usize = map.values().map(|s| s.status().max_particles).sum();
         if used + particles > self.limits.max_total_particles {
             return Err(ApiError::limit(
-                StatusCode::TOO_MANY_REQUESTS,
-                "max_total_particles",
+                Limit::MaxTotalParticles,
+                Some((used + particles) as u64),
+                self.limits.max_total_particles as u64,
                 format!(
                     "live sessions hold up to {used} particles; {particles} more would pass \
                      the limit of {}",

@@ -15,11 +15,11 @@ use std::time::Duration;
 
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade, close_code};
 use axum::extract::{Path, State};
-use axum::http::StatusCode;
 use axum::response::Response;
 use serde::Deserialize;
 
 use super::AppState;
+use super::config::Limit;
 use super::error::ApiError;
 use super::extract::ApiQuery;
 use super::outputs::{MeshQuery, mesh_glb, particles_binary, snapshot};
@@ -133,8 +133,9 @@ pub async fn upgrade(
     .check(state.config.limits.max_image_pixels)?;
     let permit = state.streams.clone().try_acquire_owned().map_err(|_| {
         ApiError::limit(
-            StatusCode::TOO_MANY_REQUESTS,
-            "max_streams",
+            Limit::MaxStreams,
+            None,
+            state.config.limits.max_streams as u64,
             format!(
                 "{} streams are open, the limit",
                 state.config.limits.max_streams

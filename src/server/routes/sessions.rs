@@ -12,6 +12,7 @@ use serde_json::Value;
 
 use crate::server::AppState;
 use crate::server::compute::Priority;
+use crate::server::config::Limit;
 use crate::server::error::ApiError;
 use crate::server::extract::{ApiJson, parse_json};
 use crate::server::scene_input::resolve_scene;
@@ -109,8 +110,9 @@ pub async fn step(
     }
     if frames > max {
         return Err(ApiError::limit(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "max_frames_per_step",
+            Limit::MaxFramesPerStep,
+            Some(frames),
+            max,
             format!("frames: {frames} is more than the limit of {max} per step"),
         ));
     }
@@ -136,7 +138,21 @@ pub async fn step(
         .frames_stepped
         .add(session.status().frame.saturating_sub(before));
     drop(cancel);
-    Ok(axum::Json(result?))
+    let (status, stopped) = result?;
+    if stopped {
+        // Only a request that already timed out sets the flag: its client is gone, and
+        // this answer is for the log.
+        return Err(ApiError::limit(
+            Limit::RequestTimeout,
+            None,
+            state.config.limits.request_timeout_s,
+            format!(
+                "the step was stopped at frame {} when its request ended",
+                status.frame
+            ),
+        ));
+    }
+    Ok(axum::Json(status))
 }
 
 /// Set when dropped: the request timeout layer drops a handler's future, and the step it
@@ -215,7 +231,7 @@ async fn run_loop(state: AppState, session: Arc<Session>, generation: u64) {
         {
             Ok(_) => state.metrics.frames_stepped.add(1),
             Err(e) => {
-                tracing::warn!(session = %session.id, error = %e, "run stopped");
+                tracing::warn!(session = %session.id, error = %e.detail(), "run stopped");
                 session.pause();
                 break;
             }
