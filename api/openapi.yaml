@@ -9,8 +9,11 @@ info:
     WebSocket; run scripted jobs that write frames into the server's data directory.
 
     Units are SI and z is up (glTF output is y-up). Every error is
-    `{"error": {"code", "message", "field"?, "limit"?}}`: `field` names the offending body
-    field (JSON path) or query parameter, `limit` the configured limit that was passed.
+    `{"error": {"code", "message", "field"?, "limit"?, "request_id"?}}`: `field` names the
+    offending body field (JSON path) or query parameter, `limit` the configured limit that
+    was passed, `request_id` the id every response also carries in its `x-request-id`
+    header. A server error (5xx) says only "internal error" and its request id; the
+    server's log has the detail under that id.
     Limits are server flags (`toonwater serve --help`); defaults: 32 sessions, 200,000
     particles per session, 1,000,000 in total, 16 M neighbour-grid cells, 4,194,304 image
     pixels, 1,000 frames per step, 2,000 frames per job, 8 active jobs, 64 streams, 1 MiB
@@ -624,6 +627,7 @@ components:
             message: { type: string, description: What went wrong, for people. }
             field: { type: string, description: The offending field's JSON path or query parameter. }
             limit: { type: string, description: The limit passed (its flag name with `_`). }
+            request_id: { type: string, description: "The request's id, as in the `x-request-id` response header: quote it when reporting a server error." }
     Scene:
       type: object
       description: A scene as `toonwater presets NAME` prints it; unknown fields are refused. See the README's scene section for every field.

@@ -269,6 +269,46 @@ mod tests {
         );
     }
 
+    /// `1234567` as `1,234,567`, as the spec writes numbers.
+    fn grouped(n: u64) -> String {
+        let digits = n.to_string();
+        let mut out = String::new();
+        for (i, c) in digits.chars().enumerate() {
+            if i > 0 && (digits.len() - i) % 3 == 0 {
+                out.push(',');
+            }
+            out.push(c);
+        }
+        out
+    }
+
+    #[test]
+    fn the_api_spec_quotes_these_defaults() {
+        let spec = include_str!("../../api/openapi.yaml");
+        let spec = spec.split_whitespace().collect::<Vec<_>>().join(" ");
+        let g = |n: usize| grouped(n as u64);
+        let quoted = format!(
+            "defaults: {} sessions, {} particles per session, {} in total, {} M \
+             neighbour-grid cells, {} image pixels, {} frames per step, {} frames per job, {} \
+             active jobs, {} streams, {} MiB bodies, {} s per request.",
+            g(DEFAULT_MAX_SESSIONS),
+            g(DEFAULT_MAX_PARTICLES),
+            g(DEFAULT_MAX_TOTAL_PARTICLES),
+            DEFAULT_MAX_GRID_CELLS / 1_000_000,
+            grouped(DEFAULT_MAX_IMAGE_PIXELS),
+            grouped(DEFAULT_MAX_FRAMES_PER_STEP),
+            grouped(DEFAULT_MAX_FRAMES_PER_JOB),
+            g(DEFAULT_MAX_ACTIVE_JOBS),
+            g(DEFAULT_MAX_STREAMS),
+            DEFAULT_MAX_BODY_BYTES >> 20,
+            DEFAULT_REQUEST_TIMEOUT_S,
+        );
+        assert!(
+            spec.contains(&quoted),
+            "api/openapi.yaml should say: {quoted}"
+        );
+    }
+
     #[test]
     fn every_configured_limit_is_named_after_its_flag() {
         let cmd = ServerLimits::augment_args(Command::new("serve"));
