@@ -34,7 +34,7 @@ mod report;
 mod simulation;
 mod solver;
 
-pub use error::SimError;
+pub use error::{Instability, SimError};
 pub use particles::Particles;
 pub use phases::PhaseTimes;
 pub use report::{FrameReport, Health};

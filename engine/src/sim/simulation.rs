@@ -9,7 +9,7 @@
 use super::boundary::Collisions;
 use super::density::density_pass;
 use super::emitter::EmitterState;
-use super::error::SimError;
+use super::error::{Instability, SimError};
 use super::kernels::Kernels;
 use super::neighbours::{CHUNK, NeighbourLists};
 use super::particles::Particles;
@@ -287,7 +287,7 @@ impl Simulation {
         Ok(report)
     }
 
-    fn unstable(&self, t: f64, reason: String) -> SimError {
+    fn unstable(&self, t: f64, reason: Instability) -> SimError {
         SimError::Unstable {
             frame: self.frame + 1,
             time: t,
@@ -335,20 +335,20 @@ impl Simulation {
         if let Some(i) = kick.non_finite {
             return Err(self.unstable(
                 t,
-                format!(
-                    "particle {} got a non-finite {}",
-                    self.particles.id[i], kick.quantity
-                ),
+                Instability::NonFinite {
+                    particle: self.particles.id[i],
+                    quantity: kick.quantity,
+                },
             ));
         }
         let kicked_speed = kick.max_speed2.sqrt();
         if kicked_speed > self.blowup_speed {
             return Err(self.unstable(
                 t,
-                format!(
-                    "speed {kicked_speed:.3e} m/s exceeds the blow-up bound {:.1} m/s",
-                    self.blowup_speed
-                ),
+                Instability::BlowUp {
+                    speed: kicked_speed,
+                    bound: self.blowup_speed,
+                },
             ));
         }
         self.last_max_accel = kick.max_accel2.sqrt();
