@@ -6,6 +6,7 @@
 
 pub mod export;
 pub mod mesh;
+pub mod pipeline;
 pub mod render;
 pub mod scene;
 pub mod sim;

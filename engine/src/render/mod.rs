@@ -28,8 +28,6 @@ mod ripples;
 mod scenery;
 mod setup;
 mod shade;
-#[cfg(test)]
-mod sim_frames;
 pub mod style;
 #[cfg(any(test, feature = "test-support"))]
 pub mod synthetic;
