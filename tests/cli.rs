@@ -209,3 +209,35 @@ fn render_writes_numbered_pngs_that_decode_and_refuses_bad_sizes() {
     assert!(stderr.contains("width"), "{stderr}");
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Issue 12: a named view's size is set by `--width` and `--height`, so a bad size blames
+/// that flag, not `--camera`; the message is the cause chain on one line.
+#[test]
+fn render_blames_the_width_flag_for_a_bad_width_issue_12() {
+    let dir = temp_dir("render-width");
+    let (ok, _, stderr) = toonwater(&[
+        "render",
+        "paper",
+        "--width",
+        "5000",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(stderr.starts_with("error: --width 5000: "), "{stderr}");
+    assert!(!stderr.contains("--camera"), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// A scene file that cannot be read is named once, with the reason once.
+#[test]
+fn a_missing_scene_file_is_named_with_its_reason_once() {
+    let (ok, _, stderr) = toonwater(&["mesh", "no/such/scene.json", "--out", "x.glb"]);
+    assert!(!ok);
+    assert!(
+        stderr.starts_with("error: scene no/such/scene.json: "),
+        "{stderr}"
+    );
+    assert_eq!(stderr.matches("os error").count(), 1, "{stderr}");
+}

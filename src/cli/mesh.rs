@@ -1,11 +1,11 @@
 //! `toonwater mesh SCENE --frame N --out mesh.glb`: simulate to a frame, extract its surface
 //! with marching cubes and write it as binary glTF.
 
+use anyhow::Context as _;
 use std::time::Instant;
-use toonwater_engine::export::encode_glb;
-use toonwater_engine::scene::{Limits, Scene};
-use toonwater_engine::sim::Simulation;
-use toonwater_engine::surface::{SurfaceOverrides, extract};
+use toonwater_engine::pipeline::{FramePipeline, Outputs};
+use toonwater_engine::scene::Limits;
+use toonwater_engine::surface::SurfaceOverrides;
 
 /// Arguments of `mesh`.
 #[derive(Debug, clap::Args)]
@@ -35,13 +35,36 @@ pub struct Args {
     no_speed: bool,
 }
 
-pub fn run(args: Args) -> Result<(), String> {
-    let scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
-    let mut sim = Simulation::from_scene(&scene, &Limits::default()).map_err(|e| e.to_string())?;
-    let t0 = Instant::now();
-    for _ in 0..args.frame {
-        sim.step_frame().map_err(|e| e.to_string())?;
+impl Args {
+    /// The surface flags the user gave, as typed (`--cell-size 0.01 --smooth 3`), for
+    /// errors about them; or that there were none.
+    fn surface_flags(&self) -> String {
+        let given = [
+            ("--cell-size", self.cell_size.map(|v| v.to_string())),
+            ("--smooth", self.smooth.map(|v| v.to_string())),
+            ("--iso-level", self.iso_level.map(|v| v.to_string())),
+            ("--spray", self.spray.map(|v| v.to_string())),
+        ];
+        let given: Vec<String> = given
+            .into_iter()
+            .filter_map(|(flag, v)| v.map(|v| format!("{flag} {v}")))
+            .collect();
+        if given.is_empty() {
+            "default surface flags".into()
+        } else {
+            given.join(" ")
+        }
     }
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scene = super::load_scene(&args.scene)?;
+    let mut pipeline = FramePipeline::from_scene(&scene, &Limits::default())
+        .with_context(|| format!("scene {}", args.scene))?;
+    let t0 = Instant::now();
+    pipeline
+        .advance_to(args.frame)
+        .with_context(|| format!("scene {} to --frame {}", args.scene, args.frame))?;
     let sim_s = t0.elapsed().as_secs_f64();
 
     let params = SurfaceOverrides {
@@ -51,27 +74,37 @@ pub fn run(args: Args) -> Result<(), String> {
         min_particle_field: args.spray,
         ..SurfaceOverrides::default()
     }
-    .params(sim.fluid().spacing)
-    .map_err(|e| e.to_string())?;
-    let p = sim.particles();
-    let velocities = (!args.no_speed).then_some(p.velocity.as_slice());
-    let t1 = Instant::now();
-    let mesh = extract(&p.position, velocities, &params).map_err(|e| e.to_string())?;
-    let surface_s = t1.elapsed().as_secs_f64();
-    let t2 = Instant::now();
-    let glb = encode_glb(&mesh).map_err(|e| e.to_string())?;
-    let encode_s = t2.elapsed().as_secs_f64();
+    .params(pipeline.simulation().fluid().spacing)
+    .with_context(|| args.surface_flags())?;
+    let spec = pipeline.spec_mut();
+    spec.surface = params.clone();
+    spec.speeds = !args.no_speed;
+    let frame = pipeline
+        .draw(Outputs::MESH.and(Outputs::GLB))
+        .with_context(|| format!("meshing frame {} ({})", args.frame, args.surface_flags()))?;
+    let (mesh, glb) = (
+        frame.mesh.unwrap_or_default(),
+        frame.glb.unwrap_or_default(),
+    );
     std::fs::write(&args.out, &glb)
-        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+        .with_context(|| format!("cannot write --out {}", args.out.display()))?;
 
-    println!("{:<22} {}", "frame", sim.frame());
-    println!("{:<22} {}", "particles", p.len());
+    println!("{:<22} {}", "frame", pipeline.frame());
+    println!("{:<22} {}", "particles", pipeline.particles().len());
     println!("{:<22} {:.5}", "cell size m", params.cell_size);
     println!("{:<22} {}", "vertices", mesh.vertex_count());
     println!("{:<22} {}", "triangles", mesh.triangle_count());
     println!("{:<22} {:.3}", "simulate s", sim_s);
-    println!("{:<22} {:.3}", "surface s", surface_s);
-    println!("{:<22} {:.3}", "glb encode s", encode_s);
+    println!(
+        "{:<22} {:.3}",
+        "surface s",
+        frame.times.surface.as_secs_f64()
+    );
+    println!(
+        "{:<22} {:.3}",
+        "glb encode s",
+        frame.times.glb.as_secs_f64()
+    );
     println!("{:<22} {}", "glb bytes", glb.len());
     println!("wrote {}", args.out.display());
     Ok(())

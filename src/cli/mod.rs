@@ -37,7 +37,8 @@ enum Command {
     Tradeoff(tradeoff::Args),
 }
 
-/// Runs the CLI; returns the process exit code.
+/// Runs the CLI; returns the process exit code: 0, or 1 after printing the error with
+/// its causes.
 pub fn run() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command.unwrap_or(Command::Serve(cli.serve)) {
@@ -50,9 +51,54 @@ pub fn run() -> std::process::ExitCode {
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("error: {message}");
+        Err(e) => {
+            eprintln!("error: {}", chain(&e));
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes on one line, outermost first, as anyhow's `{:#}` writes them,
+/// except that a cause already written at the end of the message before it is not written
+/// again: some errors (a file that cannot be read) put their source in their own message.
+fn chain(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let cause = cause.to_string();
+        if text.ends_with(&cause) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&cause);
+    }
+    text
+}
+
+/// The scene `arg` names (a preset, `scaled_dam_break:N` or a JSON file), loaded; errors
+/// say which scene it was.
+fn load_scene(arg: &str) -> anyhow::Result<toonwater_engine::scene::Scene> {
+    use anyhow::Context as _;
+    toonwater_engine::scene::Scene::load(arg).with_context(|| format!("scene {arg}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::chain;
+    use anyhow::Context as _;
+
+    #[test]
+    fn the_error_chain_is_written_once_each() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = Err::<(), _>(io).context("--out x.png").unwrap_err();
+        assert_eq!(chain(&e), "--out x.png: no such file");
+        let load = toonwater_engine::scene::Scene::load("missing/scene.json").unwrap_err();
+        let e = Err::<(), _>(load)
+            .context("scene missing/scene.json")
+            .unwrap_err();
+        let text = chain(&e);
+        assert_eq!(text.matches("No such file").count(), 1, "{text}");
+        assert!(text.starts_with("scene missing/scene.json: "), "{text}");
     }
 }

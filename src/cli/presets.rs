@@ -9,7 +9,7 @@ pub struct Args {
     name: Option<String>,
 }
 
-pub fn run(args: Args) -> Result<(), String> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     match args.name {
         None => {
             for p in PRESETS {
@@ -22,10 +22,10 @@ pub fn run(args: Args) -> Result<(), String> {
                 print!("{}", p.json);
                 Ok(())
             }
-            None => Err(format!(
+            None => anyhow::bail!(
                 "unknown preset `{name}`; known presets: {}",
                 toonwater_engine::scene::preset_names().join(", ")
-            )),
+            ),
         },
     }
 }

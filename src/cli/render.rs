@@ -1,13 +1,13 @@
 //! `toonwater render SCENE --frames A..B --out DIR`: simulate and write numbered cartoon PNG
 //! frames, with a progress bar and a final timing table.
 
+use anyhow::Context as _;
 use image::RgbImage;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use toonwater_engine::render::{Camera, NamedView, RenderScene, Renderer, Style, encode_png};
-use toonwater_engine::scene::{Limits, Scene};
-use toonwater_engine::sim::Simulation;
-use toonwater_engine::surface::{SurfaceParams, extract};
+use toonwater_engine::pipeline::{CameraSpec, DEFAULT_IMAGE_SIZE, FramePipeline, Outputs};
+use toonwater_engine::render::{Camera, NamedView, RenderError, Style, encode_png};
+use toonwater_engine::scene::Limits;
 
 /// Arguments of `render`.
 #[derive(Debug, clap::Args)]
@@ -21,10 +21,10 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Image width, pixels (16..=4096).
-    #[arg(long, default_value_t = 1280)]
+    #[arg(long, default_value_t = DEFAULT_IMAGE_SIZE.0)]
     width: u32,
     /// Image height, pixels (16..=4096).
-    #[arg(long, default_value_t = 720)]
+    #[arg(long, default_value_t = DEFAULT_IMAGE_SIZE.1)]
     height: u32,
     /// `front`, `three_quarter`, `top`, or a camera JSON file
     /// (`{"eye", "target", "up", "fov_y_deg", "width", "height"}`).
@@ -48,11 +48,11 @@ fn write_frames(
     spare: &std::sync::mpsc::Sender<RgbImage>,
     out: &Path,
     bar: &indicatif::ProgressBar,
-) -> Result<(Duration, usize), String> {
+) -> anyhow::Result<(Duration, usize)> {
     let (mut t_png, mut bytes) = (Duration::ZERO, 0usize);
     for (frame, image) in frames {
         let t = Instant::now();
-        let png = encode_png(&image).map_err(|e| e.to_string())?;
+        let png = encode_png(&image).with_context(|| format!("frame {frame}"))?;
         t_png += t.elapsed();
         bytes += png.len();
         // The renderer may have finished; then nobody wants the buffer back.
@@ -61,7 +61,7 @@ fn write_frames(
         let tmp = path.with_extension("png.tmp");
         std::fs::write(&tmp, &png)
             .and_then(|_| std::fs::rename(&tmp, &path))
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            .with_context(|| format!("cannot write {} under --out", path.display()))?;
         bar.inc(1);
     }
     Ok((t_png, bytes))
@@ -86,61 +86,72 @@ fn parse_frames(text: &str) -> Result<std::ops::Range<u64>, String> {
     Ok(a..end)
 }
 
-fn camera(args: &Args, scene: &RenderScene) -> Result<Camera, String> {
-    let camera = match NamedView::parse(&args.camera) {
-        Some(view) => Camera::named(
+/// The camera `--camera` names: a named view at `--width × --height`, or a camera JSON
+/// file (with its own size).
+fn camera(args: &Args) -> anyhow::Result<CameraSpec> {
+    if let Some(view) = NamedView::parse(&args.camera) {
+        return Ok(CameraSpec::Named {
             view,
-            scene.domain_min,
-            scene.domain_max,
-            args.width,
-            args.height,
-        ),
-        None => {
-            let text = std::fs::read_to_string(&args.camera).map_err(|e| {
-                format!(
-                    "--camera: `{}` is not front, three_quarter, top or a readable file: {e}",
-                    args.camera
-                )
-            })?;
-            serde_json::from_str(&text).map_err(|e| format!("--camera {}: {e}", args.camera))?
-        }
-    };
-    camera.validate().map_err(|e| format!("--camera: {e}"))?;
-    Ok(camera)
+            width: args.width,
+            height: args.height,
+        });
+    }
+    let text = std::fs::read_to_string(&args.camera).with_context(|| {
+        format!(
+            "--camera: `{}` is not front, three_quarter, top or a readable file",
+            args.camera
+        )
+    })?;
+    let camera: Camera =
+        serde_json::from_str(&text).with_context(|| format!("--camera {}", args.camera))?;
+    Ok(CameraSpec::Fixed(camera))
 }
 
-pub fn run(args: Args) -> Result<(), String> {
-    let frames = parse_frames(&args.frames)?;
-    let scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
-    let mut sim = Simulation::from_scene(&scene, &Limits::default()).map_err(|e| e.to_string())?;
-    let mut render_scene = RenderScene::from_scene(sim.scene(), sim.fluid(), sim.time());
-    let camera = camera(&args, &render_scene)?;
-    let moving = sim.scene().obstacles.iter().any(|o| o.motion().is_some());
-    let style = match &args.style {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("--style {}: {e}", path.display()))?;
-            Style::from_json(&text).map_err(|e| format!("--style {}: {e}", path.display()))?
-        }
-        None => Style::default(),
+/// Checks the camera, blaming the flag that set what is wrong: `--width` or `--height`
+/// for a named view's size, `--camera` for the rest.
+fn check_camera(args: &Args, spec: &CameraSpec, camera: &Camera) -> anyhow::Result<()> {
+    camera.validate().map_err(|e| {
+        let context = match (&e, spec) {
+            (RenderError::ImageSize { field, value, .. }, CameraSpec::Named { .. }) => {
+                format!("--{field} {value}")
+            }
+            _ => format!("--camera {}", args.camera),
+        };
+        anyhow::Error::new(e).context(context)
+    })
+}
+
+/// The style `--style` names, or the default.
+fn style(args: &Args) -> anyhow::Result<Style> {
+    let Some(path) = &args.style else {
+        return Ok(Style::default());
     };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--style {}: cannot read", path.display()))?;
+    Style::from_json(&text).with_context(|| format!("--style {}", path.display()))
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let frames = parse_frames(&args.frames).map_err(anyhow::Error::msg)?;
+    let scene = super::load_scene(&args.scene)?;
+    let mut pipeline = FramePipeline::from_scene(&scene, &Limits::default())
+        .with_context(|| format!("scene {}", args.scene))?;
+    let camera_spec = camera(&args)?;
+    pipeline.spec_mut().camera = camera_spec.clone();
+    let camera = pipeline.camera();
+    check_camera(&args, &camera_spec, &camera)?;
+    pipeline.spec_mut().style = style(&args)?;
     std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    let surface = SurfaceParams::for_spacing(sim.fluid().spacing);
-    let rest_density = sim.fluid().rest_density;
+        .with_context(|| format!("cannot create --out {}", args.out.display()))?;
 
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
         indicatif::ProgressBar::new(frames.end - frames.start)
     };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}",
-        )
-        .map_err(|e| e.to_string())?,
-    );
-    let mut renderer = Renderer::new();
+    bar.set_style(indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}",
+    )?);
     let (mut t_sim, mut t_mesh, mut t_render) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
     let wall = Instant::now();
     // PNG encoding and writing run on their own thread, so frame N is compressed while
@@ -152,49 +163,29 @@ pub fn run(args: Args) -> Result<(), String> {
         let (out, bar) = (args.out.clone(), bar.clone());
         std::thread::spawn(move || write_frames(frames_rx, &spare_tx, &out, &bar))
     };
-    let produced = (|| -> Result<(), String> {
-        while sim.frame() < frames.end {
-            let more = sim.frame() + 1 < frames.end;
-            if sim.frame() < frames.start {
+    let context = |frame: u64| format!("scene {} at frame {frame}", args.scene);
+    let produced = (|| -> anyhow::Result<()> {
+        while pipeline.frame() < frames.end {
+            let frame = pipeline.frame();
+            let more = frame + 1 < frames.end;
+            if frame < frames.start {
                 let t = Instant::now();
-                sim.step_frame().map_err(|e| e.to_string())?;
+                pipeline.advance().with_context(|| context(frame))?;
                 t_sim += t.elapsed();
                 continue;
             }
             if let Ok(spare) = spare_rx.try_recv() {
-                renderer.recycle(spare);
+                pipeline.recycle(spare);
             }
-            // Frame N is meshed and rendered from a copy of its particles while frame N+1
-            // simulates: the stages' serial parts overlap the other's parallel loops.
-            // Each is deterministic on its own, so the frames are the same bytes.
-            let (frame, p) = (sim.frame(), sim.particles().clone());
-            if moving {
-                render_scene = RenderScene::from_scene(sim.scene(), sim.fluid(), sim.time());
-            }
-            let render_scene = &render_scene;
-            let draw = || -> Result<(RgbImage, Duration, Duration), String> {
-                let t = Instant::now();
-                let mesh =
-                    extract(&p.position, Some(&p.velocity), &surface).map_err(|e| e.to_string())?;
-                let t_mesh = t.elapsed();
-                let t = Instant::now();
-                let image = renderer
-                    .render(&mesh, &p, render_scene, &camera, &style, rest_density)
-                    .map_err(|e| e.to_string())?;
-                Ok((image, t_mesh, t.elapsed()))
-            };
-            let step = || -> Result<Duration, String> {
-                let t = Instant::now();
-                if more {
-                    sim.step_frame().map_err(|e| e.to_string())?;
-                }
-                Ok(t.elapsed())
-            };
-            let (drawn, stepped) = rayon::join(draw, step);
-            let (image, dm, dr) = drawn?;
-            t_sim += stepped?;
-            t_mesh += dm;
-            t_render += dr;
+            // Frame N is meshed and rendered while frame N+1 simulates: the stages'
+            // serial parts overlap the other's parallel loops, and the bytes are the same.
+            let (drawn, stepped) = pipeline
+                .draw_and_advance(Outputs::IMAGE, more)
+                .with_context(|| context(frame))?;
+            t_sim += stepped;
+            t_mesh += drawn.times.surface;
+            t_render += drawn.times.render;
+            let image = drawn.image.context("the pipeline made no image")?;
             if frames_tx.send((frame, image)).is_err() {
                 // The writer stopped on an error; joining it below reports that error.
                 return Ok(());
@@ -208,7 +199,7 @@ pub fn run(args: Args) -> Result<(), String> {
     drop(frames_tx);
     let written = writer
         .join()
-        .map_err(|_| "the PNG writer thread panicked".to_string())?;
+        .map_err(|_| anyhow::anyhow!("the PNG writer thread panicked"))?;
     produced?;
     let (t_png, bytes) = written?;
     let wall = wall.elapsed();
@@ -217,7 +208,7 @@ pub fn run(args: Args) -> Result<(), String> {
     let ms = |d: Duration| d.as_secs_f64() * 1e3 / n;
     println!("{:<24} {}", "frames", n as u64);
     println!("{:<24} {}x{}", "size", camera.width, camera.height);
-    println!("{:<24} {}", "particles (last)", sim.particles().len());
+    println!("{:<24} {}", "particles (last)", pipeline.particles().len());
     // Simulation overlaps meshing and rendering, so each stage's wall time includes time
     // it shared the cores with the other.
     println!("{:<24} {:.1}", "simulate ms/frame (overlap)", ms(t_sim));

@@ -1,5 +1,6 @@
 //! `toonwater serve` (the default): the HTTP/WebSocket service until SIGINT or SIGTERM.
 
+use anyhow::Context as _;
 use toonwater::server::{self, Config};
 
 /// Arguments of `serve`: the server's configuration.
@@ -9,7 +10,7 @@ pub struct Args {
     config: Config,
 }
 
-pub fn run(args: Args) -> Result<(), String> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     use std::io::IsTerminal;
     tracing_subscriber::fmt()
         // Colour codes only for a terminal: logs piped to files and CI stay plain text.
@@ -19,17 +20,18 @@ pub fn run(args: Args) -> Result<(), String> {
                 .unwrap_or_else(|_| "toonwater=info,tower_http=info".into()),
         )
         .init();
-    let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    let addr = args.config.addr;
     runtime.block_on(async move {
-        let listener = tokio::net::TcpListener::bind(args.config.addr)
+        let listener = tokio::net::TcpListener::bind(addr)
             .await
-            .map_err(|e| format!("cannot listen on {}: {e}", args.config.addr))?;
-        println!(
-            "toonwater serving on http://{}",
-            listener.local_addr().map_err(|e| e.to_string())?
-        );
+            .with_context(|| format!("cannot listen on --addr {addr}"))?;
+        let local = listener
+            .local_addr()
+            .context("the listener has no address")?;
+        println!("toonwater serving on http://{local}");
         server::run(listener, server::shutdown::signal(), args.config)
             .await
-            .map_err(|e| e.to_string())
+            .context("the server stopped")
     })
 }

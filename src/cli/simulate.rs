@@ -1,9 +1,10 @@
 //! `toonwater simulate SCENE --frames N`: run a scene offline, print health per frame and
 //! a final timing table.
 
+use anyhow::Context as _;
 use serde::Serialize;
 use std::time::Instant;
-use toonwater_engine::scene::{Limits, Scene};
+use toonwater_engine::scene::{Limits, SceneError};
 use toonwater_engine::sim::Simulation;
 
 /// Arguments of `simulate`.
@@ -40,14 +41,26 @@ struct State<'a> {
     density: &'a [f32],
 }
 
-pub fn run(args: Args) -> Result<(), String> {
-    let scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scene = super::load_scene(&args.scene)?;
     let limits = Limits {
         max_particles: args.max_particles,
         ..Limits::default()
     };
     let t0 = Instant::now();
-    let mut sim = Simulation::from_scene(&scene, &limits).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::from_scene(&scene, &limits).map_err(|e| {
+        // Past the particle limit the flag that sets it is what the user can change.
+        let context = match e {
+            SceneError::TooManyParticles { .. } => {
+                format!(
+                    "scene {} with --max-particles {}",
+                    args.scene, args.max_particles
+                )
+            }
+            _ => format!("scene {}", args.scene),
+        };
+        anyhow::Error::new(e).context(context)
+    })?;
     let setup = t0.elapsed();
     let fluid = *sim.fluid();
     println!(
@@ -70,7 +83,9 @@ pub fn run(args: Args) -> Result<(), String> {
     let (mut density_iters, mut divergence_iters) = (0u64, 0u64);
     let t1 = Instant::now();
     for _ in 0..args.frames {
-        let r = sim.step_frame().map_err(|e| e.to_string())?;
+        let r = sim
+            .step_frame()
+            .with_context(|| format!("scene {}", args.scene))?;
         substeps += r.substeps as u64;
         capped += r.capped as u64;
         blocked += r.blocked as u64;
@@ -95,10 +110,12 @@ pub fn run(args: Args) -> Result<(), String> {
             );
         }
         if r.health.escaped > 0 {
-            return Err(format!(
-                "{} particles escaped the domain at frame {}",
-                r.health.escaped, r.frame
-            ));
+            anyhow::bail!(
+                "scene {}: {} particles escaped the domain at frame {}",
+                args.scene,
+                r.health.escaped,
+                r.frame
+            );
         }
     }
     let wall = t1.elapsed().as_secs_f64();
@@ -180,8 +197,9 @@ pub fn run(args: Args) -> Result<(), String> {
             velocity: &p.velocity,
             density: &p.density,
         };
-        let json = serde_json::to_vec(&state).map_err(|e| e.to_string())?;
-        std::fs::write(&path, json).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        let json = serde_json::to_vec(&state).context("cannot encode the final state")?;
+        std::fs::write(&path, json)
+            .with_context(|| format!("cannot write --out {}", path.display()))?;
         println!("wrote {}", path.display());
     }
     Ok(())

@@ -11,6 +11,7 @@
 //! `--repeat N` reports the median wall time of N runs.
 
 use super::tradeoff_plot::{PlotPoint, plot};
+use anyhow::Context as _;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -78,7 +79,7 @@ impl Row {
     }
 }
 
-pub fn run(args: Args) -> Result<(), String> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     let qualities: &[Quality] = if args.quick {
         &Quality::ALL[..2]
     } else {
@@ -87,7 +88,7 @@ pub fn run(args: Args) -> Result<(), String> {
     if let Some(q) = &args.quality
         && !qualities.iter().any(|x| x.name() == q)
     {
-        return Err(format!("--quality {q}: not one of the presets run"));
+        anyhow::bail!("--quality {q}: not one of the presets run");
     }
     let solvers = [
         ("muller2003", SolverMethod::Muller2003),
@@ -96,23 +97,21 @@ pub fn run(args: Args) -> Result<(), String> {
     if let Some(s) = &args.solver
         && !solvers.iter().any(|(name, _)| name == s)
     {
-        return Err(format!("--solver {s}: not muller2003 or dfsph"));
+        anyhow::bail!("--solver {s}: not muller2003 or dfsph");
     }
     if let Some(v) = args.gate_speed
         && !(v.is_finite() && v > 0.0 && v <= MAX_OBSTACLE_SPEED)
     {
-        return Err(format!(
-            "--gate-speed {v}: must be above 0 and at most {MAX_OBSTACLE_SPEED} m/s"
-        ));
+        anyhow::bail!("--gate-speed {v}: must be above 0 and at most {MAX_OBSTACLE_SPEED} m/s");
     }
     if let Some(mu) = args
         .viscosity
         .iter()
         .find(|mu| !(mu.is_finite() && (0.0..=MAX_SWEEP_VISCOSITY).contains(*mu)))
     {
-        return Err(format!(
+        anyhow::bail!(
             "--viscosity {mu}: must be at least 0 and at most {MAX_SWEEP_VISCOSITY} Pa·s"
-        ));
+        );
     }
     let mut rows = Vec::new();
     for (solver, method) in solvers {
@@ -135,7 +134,7 @@ pub fn run(args: Args) -> Result<(), String> {
                     };
                     scene.fluid.viscosity = viscosity;
                     let run = median_run(&scene, args.repeat)
-                        .map_err(|e| format!("{solver} {quality:?} μ {viscosity}: {e}"))?;
+                        .with_context(|| format!("{solver} {quality:?} μ {viscosity}"))?;
                     let surface_ms = surface_ms(&run, quality)?;
                     let row = Row {
                         solver,
@@ -159,12 +158,14 @@ pub fn run(args: Args) -> Result<(), String> {
     }
     let table = table(&rows);
     print!("{table}");
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create --out {}", args.out.display()))?;
     let csv = args.out.join("tradeoff.csv");
-    std::fs::write(&csv, csv_text(&rows)).map_err(|e| format!("{}: {e}", csv.display()))?;
+    std::fs::write(&csv, csv_text(&rows))
+        .with_context(|| format!("cannot write {}", csv.display()))?;
     let fronts = args.out.join("tradeoff_fronts.csv");
     std::fs::write(&fronts, fronts_text(&rows))
-        .map_err(|e| format!("{}: {e}", fronts.display()))?;
+        .with_context(|| format!("cannot write {}", fronts.display()))?;
     let png = args.out.join("tradeoff.png");
     // The plot shows the instantaneous release at the first viscosity, the configurations
     // the table is about.
@@ -181,7 +182,7 @@ pub fn run(args: Args) -> Result<(), String> {
         .collect();
     plot(&points, &martin_moyce())
         .save(&png)
-        .map_err(|e| format!("{}: {e}", png.display()))?;
+        .with_context(|| format!("cannot write {}", png.display()))?;
     println!(
         "wrote {}, {} and {}",
         csv.display(),
@@ -192,14 +193,14 @@ pub fn run(args: Args) -> Result<(), String> {
 }
 
 /// `scene` run `repeat` times: the first run's figures with the median wall time.
-fn median_run(scene: &Scene, repeat: u32) -> Result<DamBreakRun, String> {
-    let mut run = run_dam_break(scene)?;
+fn median_run(scene: &Scene, repeat: u32) -> anyhow::Result<DamBreakRun> {
+    let mut run = run_dam_break(scene).map_err(anyhow::Error::msg)?;
     let mut walls = vec![run.wall];
     for _ in 1..repeat {
-        let again = run_dam_break(scene)?;
+        let again = run_dam_break(scene).map_err(anyhow::Error::msg)?;
         // Deterministic: a repeat that differs is a bug, not noise.
         if again.front != run.front {
-            return Err("a repeated run gave a different front".into());
+            anyhow::bail!("a repeated run gave a different front");
         }
         walls.push(again.wall);
     }
@@ -210,12 +211,13 @@ fn median_run(scene: &Scene, repeat: u32) -> Result<DamBreakRun, String> {
 
 /// Mean time of three surface extractions of the final state, milliseconds, with the
 /// quality's cell size.
-fn surface_ms(run: &DamBreakRun, quality: Quality) -> Result<f64, String> {
+fn surface_ms(run: &DamBreakRun, quality: Quality) -> anyhow::Result<f64> {
     let mut params = SurfaceParams::for_spacing(run.spacing);
     params.cell_size = run.spacing * quality.settings().surface_cell_ratio;
     let start = Instant::now();
     for _ in 0..3 {
-        extract(&run.final_positions, None, &params).map_err(|e| e.to_string())?;
+        extract(&run.final_positions, None, &params)
+            .with_context(|| format!("surface of the {} run", quality.name()))?;
     }
     Ok(start.elapsed().as_secs_f64() * 1000.0 / 3.0)
 }
