@@ -25,13 +25,11 @@ use super::compute::Priority;
 use super::config::ServerLimits;
 use super::error::ApiError;
 use super::outputs::MeshQuery;
-use super::render::{FrameParams, FrameQuery, render_png};
+use super::render::{FrameParams, FrameQuery, from_pipeline};
 use super::scene_input::resolve_scene;
 use super::sessions::lock;
-use toonwater_engine::export::encode_glb;
+use toonwater_engine::pipeline::{FramePipeline, Outputs};
 use toonwater_engine::scene::{Limits, validate};
-use toonwater_engine::sim::Simulation;
-use toonwater_engine::surface::extract;
 
 /// What a job writes per output frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -459,20 +457,31 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
         max_particles: state.config.limits.max_particles,
         max_grid_cells: state.config.limits.max_grid_cells,
     };
-    let mut sim = state
+    let mut pipeline = state
         .compute
         .run_as(Priority::Background, move || {
-            Simulation::from_scene(&scene, &limits).map_err(|e| ApiError::from_scene("scene", e))
+            FramePipeline::from_scene(&scene, &limits).map_err(|e| ApiError::from_scene("scene", e))
         })
         .await?;
     let params = spec
         .surface
         .clone()
         .unwrap_or_default()
-        .params(sim.fluid().spacing)?;
+        .params(pipeline.simulation().fluid().spacing)?;
     let speed = spec.surface.as_ref().and_then(|s| s.speed).unwrap_or(true);
     let frame_params = spec.frame_params(state.config.limits.max_image_pixels)?;
-    let glb = spec.outputs.contains(&JobOutput::Glb);
+    let frame_spec = pipeline.spec_mut();
+    frame_spec.surface = params;
+    frame_spec.speeds = speed;
+    if let Some(fp) = &frame_params {
+        frame_spec.camera = fp.camera();
+        frame_spec.style = fp.style.clone();
+    }
+    let want = Outputs {
+        glb: spec.outputs.contains(&JobOutput::Glb),
+        png: frame_params.is_some(),
+        ..Outputs::NONE
+    };
     // Frames up to here were written before an interruption: simulate them again (the
     // simulation is deterministic) without writing.
     let written = job.record().frames_done;
@@ -483,36 +492,29 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             return Ok(false);
         }
         let write = frame > written && frame % spec.every == 0;
-        let (dir, params, frame_params) = (job.dir.clone(), params.clone(), frame_params.clone());
+        let dir = job.dir.clone();
+        // The pipeline (simulation and render buffers) moves to the compute thread and
+        // back each frame, so its buffers serve every frame of the job.
         let (next, files) = state
             .compute
             .run_as(Priority::Background, move || {
-                sim.step_frame()?;
+                pipeline.advance()?;
                 let mut files = Vec::new();
                 if !write {
-                    return Ok((sim, files));
+                    return Ok((pipeline, files));
                 }
-                let p = sim.particles();
-                let velocities = speed.then_some(p.velocity.as_slice());
-                let mesh =
-                    extract(&p.position, velocities, &params).map_err(ApiError::from_surface)?;
-                if glb {
-                    let bytes =
-                        encode_glb(&mesh).map_err(|e| ApiError::Unprocessable(e.to_string()))?;
-                    let name = format!("frame_{frame:06}.glb");
-                    write_atomic(&dir.join(&name), &bytes)?;
-                    files.push(name);
+                let drawn = pipeline.draw(want).map_err(from_pipeline)?;
+                for (bytes, ext) in [(drawn.glb, "glb"), (drawn.png, "png")] {
+                    if let Some(bytes) = bytes {
+                        let name = format!("frame_{frame:06}.{ext}");
+                        write_atomic(&dir.join(&name), &bytes)?;
+                        files.push(name);
+                    }
                 }
-                if let Some(fp) = &frame_params {
-                    let png = render_png(p, Some(&mesh), sim.scene(), sim.fluid(), sim.time(), fp)?;
-                    let name = format!("frame_{frame:06}.png");
-                    write_atomic(&dir.join(&name), &png)?;
-                    files.push(name);
-                }
-                Ok((sim, files))
+                Ok((pipeline, files))
             })
             .await?;
-        sim = next;
+        pipeline = next;
         if !files.is_empty() {
             state.metrics.job_frames.inc();
         }

@@ -7,9 +7,10 @@ use serde::{Deserialize, Serialize};
 
 use super::compute::Compute;
 use super::error::ApiError;
+use super::render::from_pipeline;
 use super::sessions::{Session, Snapshot, lock};
-use toonwater_engine::export::encode_glb;
-use toonwater_engine::surface::{SurfaceOverrides, SurfaceParams, extract};
+use toonwater_engine::pipeline::{FrameInput, FrameRenderer, FrameSpec, Outputs};
+use toonwater_engine::surface::{SurfaceOverrides, SurfaceParams};
 
 /// Magic of the binary particle layout.
 pub const PARTICLES_MAGIC: &[u8; 4] = b"TWP1";
@@ -84,10 +85,19 @@ pub async fn mesh_glb(
             if let Some(hit) = lock(&s.cache).output(snap.frame, &key) {
                 return Ok((snap.frame, hit));
             }
-            let velocities = speed.then_some(snap.particles.velocity.as_slice());
-            let mesh = extract(&snap.particles.position, velocities, &params)
-                .map_err(ApiError::from_surface)?;
-            let glb = encode_glb(&mesh).map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+            let input = FrameInput::new(&snap.particles, &s.scene, &s.fluid, snap.time);
+            let spec = FrameSpec {
+                surface: params,
+                speeds: speed,
+                ..FrameSpec::for_spacing(s.fluid.spacing)
+            };
+            // A mesh needs no render buffers: a renderer that draws no image allocates none.
+            let drawn = FrameRenderer::new()
+                .draw(&input, &spec, Outputs::GLB)
+                .map_err(from_pipeline)?;
+            let glb = drawn
+                .glb
+                .ok_or_else(|| ApiError::Internal("the pipeline made no .glb".into()))?;
             let glb = Arc::new(glb);
             lock(&s.cache).put_output(snap.frame, key, glb.clone());
             Ok((snap.frame, glb))

@@ -1,8 +1,9 @@
 //! Cartoon frames (`frame.png`, `kind=frame` streams, png job outputs): the query that
-//! picks size, camera and style, checked against the pixel limit, and the render itself
-//! (surface → toon renderer → PNG) on the compute pool, cached per frame and parameters.
+//! picks size, camera and style, checked against the pixel limit, and the session frame
+//! drawn by the engine's frame pipeline (surface → toon renderer → PNG) on the compute
+//! pool with the session's reused renderer, cached per frame and parameters.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, TryLockError};
 
 use axum::http::StatusCode;
 use serde::Deserialize;
@@ -10,14 +11,10 @@ use serde::Deserialize;
 use super::compute::Compute;
 use super::error::ApiError;
 use super::sessions::{Session, lock};
-use toonwater_engine::mesh::Mesh;
-use toonwater_engine::render::{
-    Camera, MAX_SIDE, MIN_SIDE, NamedView, RenderError, RenderScene, Style, encode_png,
-    render_frame,
+use toonwater_engine::pipeline::{
+    CameraSpec, FrameInput, FrameOutputs, FrameRenderer, FrameSpec, Outputs, PipelineError,
 };
-use toonwater_engine::scene::{FluidParams, Scene};
-use toonwater_engine::sim::Particles;
-use toonwater_engine::surface::{SurfaceParams, extract};
+use toonwater_engine::render::{MAX_SIDE, MIN_SIDE, NamedView, RenderError, Style};
 
 /// Default frame width and height, pixels.
 pub const DEFAULT_SIZE: (u32, u32) = (640, 360);
@@ -51,6 +48,17 @@ pub struct FrameParams {
     /// The style.
     pub style: Style,
     key: String,
+}
+
+impl FrameParams {
+    /// The camera: the named view at the checked size.
+    pub fn camera(&self) -> CameraSpec {
+        CameraSpec::Named {
+            view: self.view,
+            width: self.width,
+            height: self.height,
+        }
+    }
 }
 
 impl FrameQuery {
@@ -116,44 +124,38 @@ pub fn from_render(e: RenderError) -> ApiError {
     }
 }
 
-/// Draws `particles` (and `mesh`, their surface, if already made) at simulated time `time`
-/// (seconds; it places moving obstacles) as a PNG. Blocking.
-pub fn render_png(
-    particles: &Particles,
-    mesh: Option<&Mesh>,
-    scene: &Scene,
-    fluid: &FluidParams,
-    time: f64,
-    p: &FrameParams,
-) -> Result<Vec<u8>, ApiError> {
-    let owned;
-    let mesh = match mesh {
-        Some(m) => m,
-        None => {
-            let params = SurfaceParams::for_spacing(fluid.spacing);
-            owned = extract(&particles.position, Some(&particles.velocity), &params)
-                .map_err(ApiError::from_surface)?;
-            &owned
+/// Maps a pipeline error to the stage's mapping: surface and renderer errors name their
+/// field, a mesh that cannot be encoded is unprocessable.
+pub fn from_pipeline(e: PipelineError) -> ApiError {
+    match e {
+        PipelineError::Sim(e) => e.into(),
+        PipelineError::Surface(e) => ApiError::from_surface(e),
+        PipelineError::Glb(e) => ApiError::Unprocessable(e.to_string()),
+        PipelineError::Render(e) => from_render(e),
+    }
+}
+
+/// Draws `want` of `input` with the renderer in `slot` (its buffers and scenery layer kept
+/// from the last frame), or with a fresh one while another request of the same session
+/// holds it, so requests never queue behind each other. Blocking.
+pub fn draw_with(
+    slot: &Mutex<FrameRenderer>,
+    input: &FrameInput<'_>,
+    spec: &FrameSpec,
+    want: Outputs,
+) -> Result<FrameOutputs, ApiError> {
+    let drawn = match slot.try_lock() {
+        Ok(mut renderer) => renderer.draw(input, spec, want),
+        Err(TryLockError::WouldBlock) => FrameRenderer::new().draw(input, spec, want),
+        Err(TryLockError::Poisoned(poisoned)) => {
+            // A panic mid-frame may have left the buffers half-painted: start afresh.
+            let mut renderer = poisoned.into_inner();
+            *renderer = FrameRenderer::new();
+            slot.clear_poison();
+            renderer.draw(input, spec, want)
         }
     };
-    let render_scene = RenderScene::from_scene(scene, fluid, time);
-    let camera = Camera::named(
-        p.view,
-        render_scene.domain_min,
-        render_scene.domain_max,
-        p.width,
-        p.height,
-    );
-    let image = render_frame(
-        mesh,
-        particles,
-        &render_scene,
-        &camera,
-        &p.style,
-        fluid.rest_density,
-    )
-    .map_err(from_render)?;
-    encode_png(&image).map_err(from_render)
+    drawn.map_err(from_pipeline)
 }
 
 /// The current frame of `session` as a PNG: (frame, bytes), cached per frame and params.
@@ -173,14 +175,17 @@ pub async fn frame_png(
             if let Some(hit) = lock(&s.cache).output(snap.frame, &p.key) {
                 return Ok((snap.frame, hit));
             }
-            let png = Arc::new(render_png(
-                &snap.particles,
-                None,
-                &s.scene,
-                &s.fluid,
-                snap.time,
-                &p,
-            )?);
+            let input = FrameInput::new(&snap.particles, &s.scene, &s.fluid, snap.time);
+            let spec = FrameSpec {
+                camera: p.camera(),
+                style: p.style.clone(),
+                ..FrameSpec::for_spacing(s.fluid.spacing)
+            };
+            let drawn = draw_with(&s.renderer, &input, &spec, Outputs::PNG)?;
+            let png = drawn
+                .png
+                .ok_or_else(|| ApiError::Internal("the pipeline made no PNG".into()))?;
+            let png = Arc::new(png);
             lock(&s.cache).put_output(snap.frame, p.key.clone(), png.clone());
             Ok((snap.frame, png))
         })

@@ -15,6 +15,7 @@ use tokio::sync::watch;
 use super::cache::FrameCache;
 use super::config::ServerLimits;
 use super::error::ApiError;
+use toonwater_engine::pipeline::FrameRenderer;
 use toonwater_engine::scene::FluidParams;
 use toonwater_engine::scene::{Limits, Scene, validate};
 use toonwater_engine::sim::{FrameReport, Health, Particles, Simulation};
@@ -99,6 +100,9 @@ pub struct Session {
     status: Mutex<SessionStatus>,
     /// Outputs derived from the current frame.
     pub cache: Mutex<FrameCache>,
+    /// Draws the session's frames, its buffers and scenery layer kept between them (for
+    /// the session's life, sized for the last frame drawn).
+    pub renderer: Mutex<FrameRenderer>,
     /// The latest frame number; streams wait on it (a watch keeps only the latest value,
     /// which is what makes a slow stream skip frames instead of queueing them).
     pub frames: watch::Sender<u64>,
@@ -296,6 +300,7 @@ impl Sessions {
             sim: Mutex::new(sim),
             status: Mutex::new(status),
             cache: Mutex::new(FrameCache::default()),
+            renderer: Mutex::new(FrameRenderer::new()),
             run: Mutex::new((None, 0)),
             closed: watch::Sender::new(false),
         });
