@@ -4,8 +4,9 @@
 //! A frame is made in passes: set up triangles (`setup`), rasterise them into a G-buffer
 //! (`raster`), shade flat toon bands (`shade`), paint ripples on calm water (`ripples`),
 //! draw outlines (`outline`), then crests and foam as outlined blobs (`crests`, `foam`,
-//! `draw`). Strokes hang on particles by stable id (`anchor`, `hash`). Call
-//! [`render_frame`], then [`encode_png`].
+//! `draw`). Strokes hang on particles by stable id (`anchor`, `hash`). Call a
+//! [`Renderer`] (buffers kept between frames) or [`render_frame`] (one frame), then
+//! [`encode_png`]; [`crate::pipeline`] does all of it from a simulation.
 
 mod anchor;
 pub mod camera;
