@@ -11,6 +11,9 @@ use crate::render::{NamedView, RenderScene, Style, encode_png, render_frame};
 use crate::scene::preset;
 use crate::surface::{SurfaceParams, extract};
 
+/// The repository's `docs/` folder, where the showcase writers put their images.
+const DOCS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs");
+
 /// Every output at once.
 const ALL: Outputs = Outputs {
     particles: true,
@@ -170,7 +173,7 @@ fn preset_frames(name: &str, frames: &[u64], view: NamedView, w: u32, h: u32) ->
 }
 
 /// Writes real preset frames to `out/` for looking at:
-/// `cargo test --release pipeline::tests::write_sim_previews -- --ignored`.
+/// `cargo test --release -p toonwater-engine --lib pipeline::tests::write_sim_previews -- --ignored`.
 #[test]
 #[ignore]
 fn write_sim_previews() {
@@ -197,11 +200,11 @@ fn write_sim_previews() {
 #[test]
 #[ignore]
 fn write_sim_showcase() {
-    std::fs::create_dir_all("docs").expect("docs dir");
+    std::fs::create_dir_all(DOCS).expect("docs dir");
     for (name, frame) in [("dam_break", 45u64), ("drop", 45), ("fountain", 80)] {
         let img = preset_frames(name, &[frame], NamedView::ThreeQuarter, 640, 360).remove(0);
         let png = encode_png(&img).expect("png");
-        std::fs::write(format!("docs/render_{name}_{frame:03}.png"), png).expect("write");
+        std::fs::write(format!("{DOCS}/render_{name}_{frame:03}.png"), png).expect("write");
     }
     // A strip of four consecutive dam-break frames, side by side at 320×180.
     let frames: Vec<RgbImage> =
@@ -211,7 +214,7 @@ fn write_sim_showcase() {
         image::imageops::replace(&mut strip, f, 320 * k as i64, 0);
     }
     std::fs::write(
-        "docs/render_dam_break_strip_040_043.png",
+        format!("{DOCS}/render_dam_break_strip_040_043.png"),
         encode_png(&strip).expect("png"),
     )
     .expect("write");
@@ -219,7 +222,7 @@ fn write_sim_showcase() {
 
 /// The paper's scene end to end: one frame's simulation + mesh + 1280×720 PNG, timed
 /// (a measurement to print, not a check):
-/// `cargo test --release pipeline::tests::paper_scene_end_to_end -- --ignored --nocapture`.
+/// `cargo test --release -p toonwater-engine --lib pipeline::tests::paper_scene_end_to_end -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn paper_scene_end_to_end() {

@@ -8,6 +8,9 @@ use super::synthetic::{self, REST_DENSITY, SyntheticFrame};
 use super::*;
 use crate::sim::Particles;
 
+/// The repository's `docs/` folder, where the showcase writers put their images.
+const DOCS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs");
+
 fn camera(f: &SyntheticFrame, view: NamedView, w: u32, h: u32) -> Camera {
     Camera::named(view, f.scene.domain_min, f.scene.domain_max, w, h)
 }
@@ -274,7 +277,7 @@ fn golden_dam_break_three_quarter() {
 }
 
 /// Writes preview frames to `out/` for looking at:
-/// `cargo test --release render::tests::write_previews -- --ignored`.
+/// `cargo test --release -p toonwater-engine --lib render::tests::write_previews -- --ignored`.
 #[test]
 #[ignore]
 fn write_previews() {
@@ -328,7 +331,7 @@ fn write_previews() {
 
 /// Prints the best time of each pass over 25 frames of the bench's 300k-triangle frame, on
 /// 1 and 2 threads (a profiling aid, not a check):
-/// `cargo test --release render::tests::stage_timings -- --ignored --nocapture`.
+/// `cargo test --release -p toonwater-engine --lib render::tests::stage_timings -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn stage_timings() {
@@ -429,7 +432,7 @@ fn stage_timings() {
 }
 
 /// Regenerates the synthetic showcase frames in `docs/`:
-/// `cargo test --release render::tests::write_showcase -- --ignored`.
+/// `cargo test --release -p toonwater-engine --lib render::tests::write_showcase -- --ignored`.
 #[test]
 #[ignore]
 fn write_showcase() {
@@ -451,10 +454,10 @@ fn write_showcase() {
             NamedView::ThreeQuarter,
         ),
     ];
-    std::fs::create_dir_all("docs").expect("docs dir");
+    std::fs::create_dir_all(DOCS).expect("docs dir");
     for (name, f, view) in &shots {
         let png = encode_png(&render(f, *view, 640, 360, &style)).expect("png");
-        std::fs::write(format!("docs/{name}"), png).expect("write");
+        std::fs::write(format!("{DOCS}/{name}"), png).expect("write");
     }
 }
 
