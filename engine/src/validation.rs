@@ -1,4 +1,5 @@
-//! The dam-break validation against Martin & Moyce 1952 (`src/engine/data/martin_moyce_1952.csv`, a copy of the shared data file):
+//! The dam-break validation against Martin & Moyce 1952 (their table is copied in
+//! `data/martin_moyce_1952.csv`):
 //! a column of width a and height 2a (n² = 2) collapses along a dry floor; the surge front
 //! Z = x/a is compared with the experiment at T = t √(2g/a).
 //!
