@@ -1,10 +1,13 @@
 //! The `.glb` read back with the `gltf` crate: counts, bounds, index ranges, frame, speeds,
-//! the empty case, and byte-identical output at any thread count.
+//! the material and speed colours, the empty case, and byte-identical output at any thread
+//! count.
 
 use glam::Vec3;
 
-use super::glb::{GENERATOR, encode_glb, to_y_up};
+use super::glb::{GENERATOR, MATERIAL_NAME, MESH_NAME, encode_glb, encode_glb_with, to_y_up};
+use super::look::{GlbLook, METALLIC, ROUGHNESS, linear};
 use crate::mesh::Mesh;
+use crate::render::Style;
 use crate::surface::{SurfaceParams, extract};
 
 /// A droplet cloud: lattice sites within 4 spacings of two centres.
@@ -119,6 +122,7 @@ fn no_fluid_gives_a_valid_glb_with_an_empty_scene() {
     assert!(nodes[0].mesh().is_none(), "the one node is empty");
     assert_eq!(file.document.meshes().count(), 0);
     assert_eq!(file.document.buffers().count(), 0);
+    assert_eq!(file.document.materials().count(), 0);
     assert!(file.blob.is_none());
 }
 
@@ -156,4 +160,134 @@ fn the_same_particles_give_the_same_glb_bytes_at_one_and_two_threads() {
     let (one, two) = (glb(1), glb(2));
     assert!(!one.is_empty());
     assert!(one == two, "glb bytes differ between 1 and 2 threads");
+}
+
+/// The one primitive of a `.glb` and its file.
+fn primitive_of(bytes: &[u8]) -> gltf::Gltf {
+    gltf::Gltf::from_slice(bytes).expect("gltf reads it")
+}
+
+fn json_extras(extras: &gltf::json::Extras) -> serde_json::Value {
+    let raw = extras.as_ref().expect("extras");
+    serde_json::from_str(raw.get()).expect("extras are JSON")
+}
+
+#[test]
+fn a_mesh_without_speeds_has_the_palette_water_as_base_colour() {
+    let file = primitive_of(&encode_glb(&surface(false)).expect("encode"));
+    let root = file.document.as_json();
+    assert_eq!(root.meshes[0].name.as_deref(), Some(MESH_NAME));
+    assert_eq!(root.nodes[0].name.as_deref(), Some(MESH_NAME));
+    assert_eq!(root.materials[0].name.as_deref(), Some(MATERIAL_NAME));
+    let mesh = file.document.meshes().next().expect("a mesh");
+    let primitive = mesh.primitives().next().expect("a primitive");
+    let material = primitive.material();
+    assert_eq!(
+        material.index(),
+        Some(0),
+        "the primitive names its material"
+    );
+    let pbr = material.pbr_metallic_roughness();
+    let water = linear(Style::default().palette.water[1]);
+    assert_eq!(pbr.base_color_factor(), water.extend(1.0).to_array());
+    assert_eq!(pbr.metallic_factor(), METALLIC);
+    assert_eq!(pbr.roughness_factor(), ROUGHNESS);
+    assert!(primitive.get(&gltf::Semantic::Colors(0)).is_none());
+    assert!(mesh.extras().is_none(), "no speed ramp without speeds");
+    let extras = json_extras(material.extras());
+    let colour: Vec<f32> = serde_json::from_value(extras["water_colour"].clone()).unwrap();
+    assert_eq!(colour, water.to_array());
+}
+
+#[test]
+fn speeds_are_also_written_as_a_colour_ramp_from_water_to_foam() {
+    let mesh = surface(true);
+    let look = GlbLook::default();
+    let bytes = encode_glb(&mesh).expect("encode");
+    let file = primitive_of(&bytes);
+    let blob = file.blob.as_deref().expect("a BIN chunk");
+    let gmesh = file.document.meshes().next().expect("a mesh");
+    let primitive = gmesh.primitives().next().expect("a primitive");
+    // glTF multiplies the base colour by COLOR_0: white keeps the ramp's colours.
+    let pbr = primitive.material().pbr_metallic_roughness();
+    assert_eq!(pbr.base_color_factor(), [1.0; 4]);
+    let colour = primitive.get(&gltf::Semantic::Colors(0)).expect("COLOR_0");
+    assert_eq!(colour.data_type(), gltf::accessor::DataType::U8);
+    assert_eq!(colour.dimensions(), gltf::accessor::Dimensions::Vec4);
+    assert!(colour.normalized());
+    assert_eq!(colour.count(), mesh.vertex_count());
+    let reader = primitive.reader(|_| Some(blob));
+    let colours: Vec<[u8; 4]> = reader
+        .read_colors(0)
+        .expect("COLOR_0 reads")
+        .into_rgba_u8()
+        .collect();
+    let speeds = mesh.speeds.as_ref().expect("speeds");
+    for (c, &s) in colours.iter().zip(speeds) {
+        assert_eq!(*c, look.speed_colour(s));
+    }
+    let extras = json_extras(gmesh.extras());
+    let ramp = &extras["speed_colour"];
+    assert_eq!(ramp["unit"], "m/s");
+    assert_eq!(ramp["colour_attribute"], "COLOR_0");
+    assert_eq!(ramp["speed_attribute"], "_SPEED");
+    assert_eq!(
+        ramp["rest_speed"].as_f64().map(|v| v as f32),
+        Some(look.rest_speed())
+    );
+    assert_eq!(
+        ramp["foam_speed"].as_f64().map(|v| v as f32),
+        Some(look.foam_speed())
+    );
+    // The test surface moves at 1 m/s and up: above the ramp's start, so not every vertex
+    // is water-coloured.
+    assert!(colours.iter().any(|c| *c != look.speed_colour(0.0)));
+}
+
+#[test]
+fn the_speed_ramp_runs_from_the_water_colour_to_the_foam_colour() {
+    let style = Style::default();
+    let look = GlbLook::from_style(&style);
+    assert_eq!(look.rest_speed(), style.crest_speed);
+    assert_eq!(look.foam_speed(), 2.0 * style.crest_speed);
+    let byte = |v: f32| (v * 255.0).round() as u8;
+    let water = linear(style.palette.water[1]);
+    assert_eq!(
+        look.speed_colour(0.0),
+        [byte(water.x), byte(water.y), byte(water.z), 255]
+    );
+    assert_eq!(look.speed_colour(look.rest_speed()), look.speed_colour(0.0));
+    assert_eq!(look.speed_colour(look.foam_speed()), [255; 4]);
+    assert_eq!(look.speed_colour(100.0), [255; 4]);
+    let mut last = look.speed_colour(0.0);
+    for i in 1..=40 {
+        let c = look.speed_colour(i as f32 * 0.05);
+        assert!((0..3).all(|k| c[k] >= last[k]), "the ramp only brightens");
+        last = c;
+    }
+}
+
+#[test]
+fn srgb_converts_to_linear_at_the_ends_and_the_middle() {
+    assert_eq!(linear([0, 0, 0]), Vec3::ZERO);
+    assert_eq!(linear([255, 255, 255]), Vec3::ONE);
+    // sRGB 188 is linear 0.5 to within the 8-bit step.
+    assert!((linear([188, 188, 188]).x - 0.5).abs() < 0.003);
+}
+
+#[test]
+fn another_style_gives_its_own_palette_colours() {
+    let mut style = Style::default();
+    style.palette.water = vec![[0, 0, 0], [10, 200, 30], [255, 255, 255]];
+    style.palette.foam = [200, 0, 0];
+    let look = GlbLook::from_style(&style);
+    let file = primitive_of(&encode_glb_with(&surface(false), &look).expect("encode"));
+    let material = file.document.materials().next().expect("a material");
+    let base = material.pbr_metallic_roughness().base_color_factor();
+    assert_eq!(base, linear([10, 200, 30]).extend(1.0).to_array());
+    assert_eq!(look.speed_colour(100.0), [byte_of(200), 0, 0, 255]);
+}
+
+fn byte_of(srgb: u8) -> u8 {
+    (linear([srgb, 0, 0]).x * 255.0).round() as u8
 }
