@@ -13,6 +13,8 @@ server_pid=$!
 trap 'kill "$server_pid" 2>/dev/null || true; wait "$server_pid" 2>/dev/null || true' EXIT
 url=http://127.0.0.1:$port
 for _ in $(seq 100); do curl -sf "$url/healthz" >/dev/null && break; sleep 0.1; done
-curl -sf "$url/" | grep -q '<canvas id="gl">' || { echo "/ does not serve the viewer" >&2; exit 1; }
+# Into a file first: with pipefail, grep -q closing the pipe early fails curl (SIGPIPE).
+curl -sf -o "$work/index.html" "$url/" || { echo "GET / failed" >&2; exit 1; }
+grep -q '<canvas id="gl">' "$work/index.html" || { echo "/ does not serve the viewer" >&2; exit 1; }
 timeout 180 node "$root/clients/web/test.mjs" "$url/" "$work"
 [ -f "$work/ok" ]
