@@ -20,10 +20,16 @@ info:
     bodies, 60 s per request.
 servers:
   - url: http://127.0.0.1:8080
+# A bearer token where the server has a token file (always off loopback); none on a
+# loopback server without one.
+security:
+  - bearer: []
+  - {}
 paths:
   /:
     get:
       operationId: viewer
+      security: []
       summary: The browser viewer (clients/web/index.html), a self-contained page.
       responses:
         "200":
@@ -35,6 +41,7 @@ paths:
   /healthz:
     get:
       operationId: healthz
+      security: []
       summary: Liveness.
       responses:
         "200":
@@ -56,6 +63,8 @@ paths:
           content:
             text/plain:
               schema: { type: string }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "403": { $ref: "#/components/responses/Forbidden" }
   /v1/presets:
     get:
       operationId: listPresets
@@ -77,6 +86,7 @@ paths:
                       properties:
                         name: { type: string }
                         summary: { type: string }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/presets/{name}:
     get:
       operationId: showPreset
@@ -94,6 +104,7 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/Scene" }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/sessions:
     post:
       operationId: createSession
@@ -143,9 +154,10 @@ paths:
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/Invalid" }
         "429": { $ref: "#/components/responses/TooMany" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
     get:
       operationId: listSessions
-      summary: Every live session's status.
+      summary: The caller's live sessions (an admin's, everyone's).
       responses:
         "200":
           description: Statuses, oldest first.
@@ -158,6 +170,7 @@ paths:
                   sessions:
                     type: array
                     items: { $ref: "#/components/schemas/SessionStatus" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/sessions/{id}:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -171,12 +184,14 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/SessionStatus" }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
     delete:
       operationId: deleteSession
       summary: Remove a session; its streams close with 1001.
       responses:
         "204": { description: Removed. }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/sessions/{id}/step:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -207,6 +222,9 @@ paths:
         "409": { $ref: "#/components/responses/Conflict" }
         "413": { $ref: "#/components/responses/TooLarge" }
         "422": { $ref: "#/components/responses/Invalid" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "429": { $ref: "#/components/responses/TooMany" }
   /v1/sessions/{id}/run:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -237,6 +255,9 @@ paths:
         "409": { $ref: "#/components/responses/Conflict" }
         "413": { $ref: "#/components/responses/TooLarge" }
         "422": { $ref: "#/components/responses/Invalid" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "429": { $ref: "#/components/responses/TooMany" }
   /v1/sessions/{id}/pause:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -250,6 +271,8 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/SessionStatus" }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooMany" }
   /v1/sessions/{id}/particles:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -280,6 +303,8 @@ paths:
               schema: { type: string, contentMediaType: application/octet-stream }
         "404": { $ref: "#/components/responses/NotFound" }
         "406": { $ref: "#/components/responses/NotAcceptable" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooMany" }
   /v1/sessions/{id}/mesh.glb:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -305,6 +330,8 @@ paths:
               schema: { type: string, contentMediaType: model/gltf-binary }
         "404": { $ref: "#/components/responses/NotFound" }
         "422": { $ref: "#/components/responses/Invalid" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooMany" }
   /v1/sessions/{id}/frame.png:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -324,6 +351,8 @@ paths:
               schema: { type: string, contentMediaType: image/png }
         "404": { $ref: "#/components/responses/NotFound" }
         "422": { $ref: "#/components/responses/Invalid" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooMany" }
   /v1/sessions/{id}/stream:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -370,6 +399,7 @@ paths:
         "426":
           description: The request did not ask to upgrade.
         "429": { $ref: "#/components/responses/TooMany" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/jobs:
     post:
       operationId: createJob
@@ -404,9 +434,10 @@ paths:
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/Invalid" }
         "429": { $ref: "#/components/responses/TooMany" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
     get:
       operationId: listJobs
-      summary: Every job, finished ones from earlier runs of the server included.
+      summary: The caller's jobs (an admin's, everyone's), finished ones from earlier runs of the server included.
       responses:
         "200":
           description: Jobs, oldest first.
@@ -419,6 +450,7 @@ paths:
                   jobs:
                     type: array
                     items: { $ref: "#/components/schemas/Job" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/jobs/{id}:
     parameters:
       - $ref: "#/components/parameters/JobId"
@@ -432,6 +464,7 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/Job" }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
     delete:
       operationId: deleteJob
       summary: Cancel an active job, or remove a finished one with its files.
@@ -443,12 +476,13 @@ paths:
               schema: { $ref: "#/components/schemas/Job" }
         "204": { description: Removed with its files. }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/jobs/{id}/resume:
     parameters:
       - $ref: "#/components/parameters/JobId"
     post:
       operationId: resumeJob
-      summary: Run an interrupted or cancelled job on from its last written frame.
+      summary: Run an interrupted, cancelled, failed or corrupt job on from its last written frame.
       description: >-
         The simulation is deterministic, so the job re-simulates the frames it already
         wrote, without writing them again, and goes on from there: the files are the bytes an
@@ -462,6 +496,7 @@ paths:
         "404": { $ref: "#/components/responses/NotFound" }
         "409": { $ref: "#/components/responses/Conflict" }
         "429": { $ref: "#/components/responses/TooMany" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/jobs/{id}/archive.tar:
     parameters:
       - $ref: "#/components/parameters/JobId"
@@ -476,6 +511,7 @@ paths:
               schema: { type: string, contentMediaType: application/x-tar }
         "404": { $ref: "#/components/responses/NotFound" }
         "409": { $ref: "#/components/responses/Conflict" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/jobs/{id}/files/{name}:
     parameters:
       - $ref: "#/components/parameters/JobId"
@@ -496,7 +532,13 @@ paths:
             image/png:
               schema: { type: string, contentMediaType: image/png }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
 components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: "A token listed (as its SHA-256) in the server's `--tokens` file; `toonwater token NAME` makes one. Sessions and jobs belong to the token's owner: other owners get 404, listings show one's own, an admin token sees all. Optional on a loopback server without a token file."
   parameters:
     SessionId:
       name: id
@@ -571,8 +613,22 @@ components:
       description: 'Style as JSON text, e.g. `{"outline_px": 2}` URL-encoded: the renderer''s style fields (palette, bands, outlines, ripples, crests, foam); missing ones take the defaults, unknown ones are refused.'
       schema: { type: string }
   responses:
+    Unauthorized:
+      description: No bearer token, or one the server does not list (`unauthorized`).
+      headers:
+        WWW-Authenticate:
+          description: '`Bearer realm="toonwater"`, with `error="invalid_token"` for a token that is not listed.'
+          schema: { type: string }
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    Forbidden:
+      description: The token is not an admin's (`forbidden`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
     InvalidJson:
-      description: The body is not JSON (`invalid_json`).
+      description: The body is not one JSON value, trailing data included (`invalid_json`), or the `Host` is not answered (`host_not_allowed`).
       content:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
@@ -582,7 +638,7 @@ components:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
     NotFound:
-      description: No such session, job, file, preset or route (`not_found`).
+      description: No such session, job, file, preset or route, or one another owner holds (`not_found`).
       content:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
@@ -597,7 +653,7 @@ components:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
     UnsupportedMediaType:
-      description: The body is not declared `application/json` (`unsupported_media_type`).
+      description: The body is not declared `application/json`, in any case (`unsupported_media_type`); the message names the type given.
       content:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
@@ -607,7 +663,11 @@ components:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
     TooMany:
-      description: A server-wide limit is reached (`limit_exceeded`, e.g. `max_sessions`, `max_total_particles`, `max_active_jobs`, `max_streams`).
+      description: A server-wide limit is reached (`limit_exceeded`, e.g. `max_sessions`, `max_total_particles`, `max_active_jobs`, `max_streams`), or the owner's quota (`owner_max_sessions`, `owner_max_particles`, `owner_max_active_jobs`, `owner_max_stored_bytes`) or rate (`owner_rate`, with `Retry-After`).
+      headers:
+        Retry-After:
+          description: Seconds until the owner's rate allows a request again (`owner_rate` only).
+          schema: { type: integer, minimum: 1 }
       content:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
@@ -623,7 +683,7 @@ components:
             code:
               type: string
               description: Machine-readable code.
-              enum: [invalid_json, invalid_field, limit_exceeded, not_found, conflict, simulation_failed, unprocessable, unsupported_media_type, not_acceptable, method_not_allowed, bad_request, not_implemented, internal]
+              enum: [invalid_json, invalid_field, limit_exceeded, not_found, conflict, simulation_failed, unprocessable, unsupported_media_type, not_acceptable, method_not_allowed, bad_request, host_not_allowed, unauthorized, forbidden, not_implemented, internal]
             message: { type: string, description: What went wrong, for people. }
             field: { type: string, description: The offending field's JSON path or query parameter. }
             limit: { type: string, description: The limit passed (its flag name with `_`). }
@@ -733,13 +793,14 @@ components:
         height: { type: integer, minimum: 16, maximum: 4096, description: "Height of png outputs, pixels (default 360)." }
     Job:
       type: object
-      required: [id, state, frames_done, frames_total, files, archive, created_unix_s, spec]
+      required: [id, owner, state, frames_done, frames_total, files, archive, created_unix_s, spec]
       properties:
-        id: { type: string }
+        id: { type: string, description: "`j` and 24 random base32 letters." }
+        owner: { type: string, description: "The owner of the token that made it; `anonymous` on a loopback server without tokens and for records from before owners were kept." }
         state:
           type: string
-          enum: [queued, running, done, failed, cancelled, interrupted]
-          description: "`interrupted`: the server stopped while it was queued or running; its finished files remain and `POST /v1/jobs/{id}/resume` goes on from there."
+          enum: [queued, running, done, failed, cancelled, interrupted, corrupt]
+          description: "`interrupted`: the server stopped while it was queued or running; its finished files remain and `POST /v1/jobs/{id}/resume` goes on from there. `corrupt`: its record could not be written (resume once fixed) or read back at start (delete only)."
         frames_done: { type: integer, description: Frames simulated so far. }
         frames_total: { type: integer }
         eta_s: { type: [number, "null"], description: Estimated seconds left while running. }
@@ -748,4 +809,5 @@ components:
         error: { type: [string, "null"] }
         created_unix_s: { type: integer }
         resumes: { type: integer, description: How many times it was resumed. }
+        bytes: { type: integer, description: "Bytes of its files on disk, counted against `owner_max_stored_bytes` and `--job-max-bytes`." }
         spec: { $ref: "#/components/schemas/JobSpec" }

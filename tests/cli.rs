@@ -241,3 +241,41 @@ fn a_missing_scene_file_is_named_with_its_reason_once() {
     );
     assert_eq!(stderr.matches("os error").count(), 1, "{stderr}");
 }
+
+/// Issue 13, "binding `0.0.0.0` says nothing": without tokens the server refuses to serve
+/// off loopback, before binding anything, and says what to do.
+#[test]
+fn binding_0_0_0_0_without_tokens_is_refused_with_what_to_do() {
+    let dir = temp_dir("exposed");
+    let (ok, _, stderr) = toonwater(&[
+        "serve",
+        "--addr",
+        "0.0.0.0:0",
+        "--data-dir",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("without tokens") && stderr.contains("--tokens FILE"),
+        "{stderr}"
+    );
+    assert!(
+        !dir.join("jobs").exists(),
+        "it stopped before touching the data directory"
+    );
+}
+
+#[test]
+fn token_prints_a_line_for_the_file_and_the_token_apart() {
+    let (ok, stdout, stderr) = toonwater(&["token", "alice", "--admin"]);
+    assert!(ok, "{stderr}");
+    let line = stdout.trim();
+    let token = stderr.lines().last().unwrap().trim();
+    assert_eq!(token.len(), 64, "{stderr}");
+    assert!(!stdout.contains(token), "the file's line holds no secret");
+    let store = toonwater::server::auth::TokenStore::parse(line).unwrap();
+    let owner = store.verify(token).unwrap();
+    assert!(owner.name() == "alice" && owner.is_admin());
+    let (ok, _, stderr) = toonwater(&["token", "anonymous"]);
+    assert!(!ok && stderr.contains("owner `anonymous`"), "{stderr}");
+}

@@ -575,8 +575,13 @@ async fn a_failed_job_record_names_no_server_path() {
         );
         tokio::time::sleep(std::time::Duration::from_millis(20)).await;
     };
-    assert_eq!(last["state"], "failed", "{last}");
+    // Its record cannot be saved either: the job is corrupt (issue 13), and says so
+    // without the path.
+    assert_eq!(last["state"], "corrupt", "{last}");
     let error = last["error"].as_str().unwrap();
-    assert_eq!(error, "internal error", "{last}");
+    assert!(
+        !error.contains(srv.data_dir.to_str().unwrap()) && !error.contains(&id),
+        "{last}"
+    );
     srv.stop().await;
 }

@@ -4,9 +4,19 @@
 
 tmp=$(mktemp -d)
 session=
+
+# tw_curl ARGS...: curl, with `Authorization: Bearer $TOONWATER_TOKEN` when it is set (a
+# server with tokens needs one).
+tw_curl() {
+  if [ -n "${TOONWATER_TOKEN:-}" ]; then
+    curl -H "authorization: Bearer $TOONWATER_TOKEN" "$@"
+  else
+    curl "$@"
+  fi
+}
 cleanup() {
   if [ -n "$session" ] && [ "${KEEP:-0}" != 1 ]; then
-    curl -s -o /dev/null -X DELETE "$URL/v1/sessions/$session" || true
+    tw_curl -s -o /dev/null -X DELETE "$URL/v1/sessions/$session" || true
   fi
   rm -rf "$tmp"
 }
@@ -40,11 +50,11 @@ scene_source() {
 # api METHOD PATH OUTFILE [JSON]: one request; on a non-2xx answer, print it and exit 1.
 api() {
   if [ $# -ge 4 ]; then
-    code=$(curl -sS -o "$3" -D "$tmp/headers" -w '%{http_code}' -X "$1" \
+    code=$(tw_curl -sS -o "$3" -D "$tmp/headers" -w '%{http_code}' -X "$1" \
       -H 'content-type: application/json' --data-binary "$4" "$URL$2") || {
       echo "error: cannot reach $URL" >&2; exit 1; }
   else
-    code=$(curl -sS -o "$3" -D "$tmp/headers" -w '%{http_code}' -X "$1" "$URL$2") || {
+    code=$(tw_curl -sS -o "$3" -D "$tmp/headers" -w '%{http_code}' -X "$1" "$URL$2") || {
       echo "error: cannot reach $URL" >&2; exit 1; }
   fi
   case $code in

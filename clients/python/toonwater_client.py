@@ -7,13 +7,15 @@
         open("drop.png", "wb").write(s.frame_png(width=640, height=360))
 
 Needs `requests`; streaming needs `websockets` (imported only when used). Every non-2xx
-answer raises `ApiError` with the server's error code and message.
+answer raises `ApiError` with the server's error code and message. A server with tokens
+needs one: `Client(url, token=...)`, or the `TOONWATER_TOKEN` environment variable.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import os
 import struct
 import time
 from dataclasses import dataclass
@@ -73,10 +75,15 @@ class StreamMessage:
 class Client:
     """The service at `base_url` (e.g. `http://127.0.0.1:8080`)."""
 
-    def __init__(self, base_url: str = "http://127.0.0.1:8080", timeout: float = 300.0):
+    def __init__(self, base_url: str = "http://127.0.0.1:8080", timeout: float = 300.0,
+                 token: Optional[str] = None):
         self.base_url = base_url.rstrip("/")
         self.timeout = timeout
         self.http = requests.Session()
+        # The bearer token, if any: sent on every request and stream.
+        token = token if token is not None else os.environ.get("TOONWATER_TOKEN") or None
+        self.auth_headers: Dict[str, str] = {"Authorization": f"Bearer {token}"} if token else {}
+        self.http.headers.update(self.auth_headers)
 
     # -- plumbing
     def request(self, method: str, path: str, **kw: Any) -> requests.Response:
@@ -188,7 +195,7 @@ class Session:
         url = self.client.ws_url(self.path + "/stream?" + urlencode(q))
         loop = asyncio.new_event_loop()
         try:
-            ws = loop.run_until_complete(_ws_connect(url))
+            ws = loop.run_until_complete(_ws_connect(url, self.client.auth_headers))
             try:
                 n = 0
                 while count is None or n < count:
@@ -276,10 +283,15 @@ def _source(preset: Optional[str], scene: Optional[dict], overrides: Optional[di
     return body
 
 
-async def _ws_connect(url: str) -> Any:
+async def _ws_connect(url: str, headers: Dict[str, str]) -> Any:
     import websockets
 
-    return await websockets.connect(url, max_size=None)
+    if not headers:
+        return await websockets.connect(url, max_size=None)
+    try:  # websockets >= 14
+        return await websockets.connect(url, max_size=None, additional_headers=headers)
+    except TypeError:  # older websockets
+        return await websockets.connect(url, max_size=None, extra_headers=headers)
 
 
 def _ws_closed() -> type:

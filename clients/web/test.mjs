@@ -18,11 +18,13 @@ try {
   const page = await browser.newPage({ viewport: { width: 1000, height: 600 } });
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push(String(e)));
-  await page.goto(url);
+  // A server with tokens: the page takes TOONWATER_TOKEN from its #token= fragment.
+  const token = process.env.TOONWATER_TOKEN;
+  await page.goto(token ? `${url}#token=${encodeURIComponent(token)}` : url);
   await page.waitForFunction(() => document.querySelectorAll("#preset option").length > 0);
   await page.selectOption("#preset", "drop");
   await page.click("#create");
-  await page.waitForFunction(() => /session s\d+/.test(document.getElementById("status").textContent));
+  await page.waitForFunction(() => /session s[a-z2-7]+/.test(document.getElementById("status").textContent));
   await page.click("#play");
   const count = (what) => page.evaluate((w) => Number((document.getElementById("status").textContent.match(new RegExp(w + " (\\d+)")) || [0, 0])[1]), what);
   await page.waitForFunction(() => /meshes drawn (\d+)/.test(document.getElementById("status").textContent) &&

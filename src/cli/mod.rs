@@ -5,6 +5,7 @@ mod presets;
 mod render;
 mod serve;
 mod simulate;
+mod token;
 mod tradeoff;
 mod tradeoff_plot;
 
@@ -35,6 +36,8 @@ enum Command {
     Presets(presets::Args),
     /// Measure the speed/accuracy trade: dam break × solvers × quality presets.
     Tradeoff(tradeoff::Args),
+    /// Make a bearer token: its token-file line to stdout, the token to stderr.
+    Token(token::Args),
 }
 
 /// Runs the CLI; returns the process exit code: 0, or 1 after printing the error with
@@ -48,6 +51,7 @@ pub fn run() -> std::process::ExitCode {
         Command::Render(args) => render::run(args),
         Command::Presets(args) => presets::run(args),
         Command::Tradeoff(args) => tradeoff::run(args),
+        Command::Token(args) => token::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -22,6 +22,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .init();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let addr = args.config.addr;
+    // Before binding: a server that may not serve this address never listens on it.
+    server::access::Access::new(&args.config.access, &args.config.quotas, addr)
+        .map_err(anyhow::Error::msg)?;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(addr)
             .await

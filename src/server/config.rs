@@ -9,6 +9,10 @@ use std::time::Duration;
 use axum::http::StatusCode;
 use toonwater_engine::scene::Limits;
 
+use super::access::AccessConfig;
+use super::quota::Quotas;
+use super::retention::Retention;
+
 /// Default listen address: loopback only, port 8080.
 pub const DEFAULT_ADDR: SocketAddr = SocketAddr::V4(SocketAddrV4::new(Ipv4Addr::LOCALHOST, 8080));
 /// Default data directory, relative to the working directory.
@@ -50,6 +54,15 @@ pub struct Config {
     /// Limits on what requests may ask for.
     #[command(flatten)]
     pub limits: ServerLimits,
+    /// Tokens, CORS origins and host names.
+    #[command(flatten)]
+    pub access: AccessConfig,
+    /// What each token holder may hold and ask for.
+    #[command(flatten)]
+    pub quotas: Quotas,
+    /// How long and how much finished jobs are kept.
+    #[command(flatten)]
+    pub retention: Retention,
 }
 
 /// What requests may ask for. Past a limit the server answers 413, 422 or 429 with an
@@ -164,6 +177,9 @@ impl Default for Config {
             addr: DEFAULT_ADDR,
             data_dir: PathBuf::from(DEFAULT_DATA_DIR),
             limits: ServerLimits::default(),
+            access: AccessConfig::default(),
+            quotas: Quotas::default(),
+            retention: Retention::default(),
         }
     }
 }
@@ -196,6 +212,16 @@ pub enum Limit {
     RequestTimeout,
     /// The surface stage's `SurfaceParams::max_cells` (not a flag).
     SurfaceMaxCells,
+    /// [`Quotas::owner_max_sessions`].
+    OwnerMaxSessions,
+    /// [`Quotas::owner_max_particles`].
+    OwnerMaxParticles,
+    /// [`Quotas::owner_max_active_jobs`].
+    OwnerMaxActiveJobs,
+    /// [`Quotas::owner_max_stored_bytes`].
+    OwnerMaxStoredBytes,
+    /// [`Quotas::owner_rate`].
+    OwnerRate,
 }
 
 impl Limit {
@@ -214,6 +240,11 @@ impl Limit {
             Limit::MaxBodyBytes => "max_body_bytes",
             Limit::RequestTimeout => "request_timeout_s",
             Limit::SurfaceMaxCells => "surface_max_cells",
+            Limit::OwnerMaxSessions => "owner_max_sessions",
+            Limit::OwnerMaxParticles => "owner_max_particles",
+            Limit::OwnerMaxActiveJobs => "owner_max_active_jobs",
+            Limit::OwnerMaxStoredBytes => "owner_max_stored_bytes",
+            Limit::OwnerRate => "owner_rate",
         }
     }
 
@@ -224,7 +255,12 @@ impl Limit {
             Limit::MaxSessions
             | Limit::MaxTotalParticles
             | Limit::MaxActiveJobs
-            | Limit::MaxStreams => StatusCode::TOO_MANY_REQUESTS,
+            | Limit::MaxStreams
+            | Limit::OwnerMaxSessions
+            | Limit::OwnerMaxParticles
+            | Limit::OwnerMaxActiveJobs
+            | Limit::OwnerMaxStoredBytes
+            | Limit::OwnerRate => StatusCode::TOO_MANY_REQUESTS,
             Limit::MaxBodyBytes => StatusCode::PAYLOAD_TOO_LARGE,
             Limit::RequestTimeout => StatusCode::REQUEST_TIMEOUT,
             Limit::MaxParticles
@@ -236,8 +272,8 @@ impl Limit {
         }
     }
 
-    /// Every limit, in the order of [`ServerLimits`]' fields.
-    pub const ALL: [Limit; 12] = [
+    /// Every limit, in the order of [`ServerLimits`]' fields, then [`Quotas`]'.
+    pub const ALL: [Limit; 17] = [
         Limit::MaxSessions,
         Limit::MaxParticles,
         Limit::MaxTotalParticles,
@@ -250,6 +286,11 @@ impl Limit {
         Limit::MaxBodyBytes,
         Limit::RequestTimeout,
         Limit::SurfaceMaxCells,
+        Limit::OwnerMaxSessions,
+        Limit::OwnerMaxParticles,
+        Limit::OwnerMaxActiveJobs,
+        Limit::OwnerMaxStoredBytes,
+        Limit::OwnerRate,
     ];
 }
 
@@ -311,7 +352,7 @@ mod tests {
 
     #[test]
     fn every_configured_limit_is_named_after_its_flag() {
-        let cmd = ServerLimits::augment_args(Command::new("serve"));
+        let cmd = Quotas::augment_args(ServerLimits::augment_args(Command::new("serve")));
         let flags: Vec<&str> = cmd.get_arguments().map(|a| a.get_id().as_str()).collect();
         for limit in Limit::ALL {
             if limit != Limit::SurfaceMaxCells {

@@ -4,9 +4,10 @@
 
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Request, State};
-use axum::http::{StatusCode, header, request::Parts};
+use axum::http::{HeaderMap, StatusCode, header, request::Parts};
 use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Deserializer};
 
 use super::AppState;
 use super::config::Limit;
@@ -19,22 +20,7 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
-        let json_type = req
-            .headers()
-            .get(header::CONTENT_TYPE)
-            .and_then(|v| v.to_str().ok())
-            .is_some_and(|v| {
-                v.split(';')
-                    .next()
-                    .is_some_and(|t| t.trim() == "application/json")
-            });
-        if !json_type {
-            return Err(ApiError::Status {
-                status: StatusCode::UNSUPPORTED_MEDIA_TYPE,
-                code: "unsupported_media_type",
-                message: "the body must be JSON with `Content-Type: application/json`".into(),
-            });
-        }
+        require_json(req.headers())?;
         let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
             let status = rejection.status();
             if status == StatusCode::PAYLOAD_TOO_LARGE {
@@ -51,23 +37,79 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     }
 }
 
-/// Parses JSON text into `T`: syntax errors are 400, schema errors 422 with the path.
-pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    let de = &mut serde_json::Deserializer::from_slice(bytes);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        if inner.is_data() {
-            let field = if path == "." {
-                "body".to_string()
-            } else {
-                path
-            };
-            ApiError::field(field, inner.to_string())
-        } else {
-            ApiError::InvalidJson(format!("the body is not valid JSON: {inner}"))
-        }
+/// 415 unless the headers declare `Content-Type: application/json` (any case, any
+/// parameters); the message names the type given.
+pub fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
+    let given = headers.get(header::CONTENT_TYPE);
+    let essence = given
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .map(str::trim);
+    if essence.is_some_and(|t| t.eq_ignore_ascii_case("application/json")) {
+        return Ok(());
+    }
+    let what = match (given, essence) {
+        (None, _) => "no Content-Type".to_string(),
+        (Some(_), Some(t)) => format!("Content-Type `{}`", t.chars().take(100).collect::<String>()),
+        (Some(_), None) => "a Content-Type that is not text".to_string(),
+    };
+    Err(ApiError::Status {
+        status: StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        code: "unsupported_media_type",
+        message: format!(
+            "the body must be JSON with `Content-Type: application/json`; the request has {what}"
+        ),
     })
+}
+
+/// An optional JSON body (`step`, `run`): none without a body and without a
+/// `Content-Type`; otherwise it must be declared JSON (415), so a cross-site form post is
+/// refused, and parse.
+pub fn optional_json<T: DeserializeOwned>(
+    headers: &HeaderMap,
+    body: &[u8],
+) -> Result<Option<T>, ApiError> {
+    if body.is_empty() && !headers.contains_key(header::CONTENT_TYPE) {
+        return Ok(None);
+    }
+    require_json(headers)?;
+    if body.is_empty() {
+        return Ok(None);
+    }
+    parse_json(body).map(Some)
+}
+
+/// Parses JSON text into `T`: text that is not one JSON value (trailing data included) is
+/// 400 `invalid_json`; a value of the wrong shape is 422 with the field's path. Parsing to
+/// a `Value` first keeps the two apart: `{"mode": null}` is well-formed JSON with a bad
+/// field, whatever `T`'s deserializer makes of a null.
+pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    let value: serde_json::Value = serde_json::from_slice(bytes)
+        .map_err(|e| ApiError::InvalidJson(format!("the body is not one JSON value: {e}")))?;
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let field = if path == "." {
+            "body".to_string()
+        } else {
+            path
+        };
+        ApiError::field(field, e.into_inner().to_string())
+    })
+}
+
+/// For optional fields the spec does not make nullable: absent is `None`, `null` is refused
+/// (serde would read it as absent).
+pub fn not_null<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    match Option::<T>::deserialize(d)? {
+        Some(v) => Ok(Some(v)),
+        None => Err(serde::de::Error::custom(
+            "must not be null; leave the field out instead",
+        )),
+    }
 }
 
 /// A query string, deserialised with the failing parameter named.

@@ -16,14 +16,20 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Instant, SystemTime};
 
+use serde::Deserializer;
+
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::AppState;
 use super::compute::Priority;
 use super::config::{Limit, ServerLimits};
+use super::durable;
 use super::error::ApiError;
+use super::ids;
 use super::outputs::MeshQuery;
+use super::owner::{ANONYMOUS, Owner};
+use super::quota::{Quotas, exceeded};
 use super::render::{FrameParams, FrameQuery, from_pipeline};
 use super::scene_input::resolve_scene;
 use super::sessions::lock;
@@ -45,13 +51,25 @@ pub enum JobOutput {
 #[serde(deny_unknown_fields)]
 pub struct JobSpec {
     /// A preset name (as for sessions).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub preset: Option<String>,
     /// A full scene.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub scene: Option<Value>,
     /// Merged into the preset or scene.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub overrides: Option<Value>,
     /// Frames to simulate, 1..=max_frames_per_job.
     pub frames: u64,
@@ -62,19 +80,39 @@ pub struct JobSpec {
     #[serde(default = "glb_only")]
     pub outputs: Vec<JobOutput>,
     /// Surface parameters, as the `mesh.glb` query.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub surface: Option<MeshQuery>,
     /// Named camera for png outputs.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub camera: Option<String>,
     /// Style for png outputs (the renderer's `Style` fields; missing ones default).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub style: Option<Value>,
     /// Image width for png outputs, pixels.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub width: Option<u32>,
     /// Image height for png outputs, pixels.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::server::extract::not_null"
+    )]
     pub height: Option<u32>,
 }
 
@@ -119,12 +157,36 @@ pub enum JobState {
     Cancelled,
     /// The server stopped while the job was queued or running; its finished frames remain.
     Interrupted,
+    /// Its record could not be written (or read back at start): see `error` and the log.
+    Corrupt,
 }
 
 impl JobState {
     fn active(self) -> bool {
         matches!(self, JobState::Queued | JobState::Running)
     }
+
+    /// The state as the API writes it (`running`, `done`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            JobState::Queued => "queued",
+            JobState::Running => "running",
+            JobState::Done => "done",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+            JobState::Interrupted => "interrupted",
+            JobState::Corrupt => "corrupt",
+        }
+    }
+}
+
+fn anonymous() -> String {
+    ANONYMOUS.to_owned()
+}
+
+/// Old records have no owner: they belong to the anonymous (loopback) owner.
+fn owner_or_anonymous<'de, D: Deserializer<'de>>(d: D) -> Result<String, D::Error> {
+    Ok(Option::<String>::deserialize(d)?.unwrap_or_else(anonymous))
 }
 
 /// A job's record: what `GET /v1/jobs/{id}` answers and `job.json` holds.
@@ -132,6 +194,9 @@ impl JobState {
 pub struct JobRecord {
     /// Job id.
     pub id: String,
+    /// The owner's name (the token's owner; `anonymous` without tokens).
+    #[serde(default = "anonymous", deserialize_with = "owner_or_anonymous")]
+    pub owner: String,
     /// Where it is.
     pub state: JobState,
     /// Frames simulated so far.
@@ -151,6 +216,10 @@ pub struct JobRecord {
     /// How many times it was resumed.
     #[serde(default)]
     pub resumes: u32,
+    /// Bytes of its files on disk (frames and archive), counted against the owner's
+    /// `owner_max_stored_bytes` and the server's job retention.
+    #[serde(default)]
+    pub bytes: u64,
     /// The request that made it.
     pub spec: JobSpec,
 }
@@ -158,14 +227,39 @@ pub struct JobRecord {
 /// One job: its record and its cancel flag.
 pub struct Job {
     record: Mutex<JobRecord>,
+    /// Held while the record is written, so writes land in the order they were made and
+    /// removal never runs beside one.
+    persist: Mutex<()>,
     cancel: AtomicBool,
     /// Set while a [`run`] task drives the job, so a resume cannot start a second one
     /// while a cancelled run is still finishing its frame.
     busy: AtomicBool,
+    /// Set once DELETE removed it: its record is never written again.
+    removed: AtomicBool,
+    /// Its `job.json` could not be read at start: only DELETE applies.
+    unreadable: bool,
+    /// Whether the owner that started or resumed it is bound by quotas.
+    limited: AtomicBool,
+    /// Creation order, for listing.
+    seq: u64,
     dir: PathBuf,
 }
 
 impl Job {
+    fn new(record: JobRecord, dir: PathBuf, seq: u64, unreadable: bool) -> Self {
+        Job {
+            record: Mutex::new(record),
+            persist: Mutex::new(()),
+            cancel: AtomicBool::new(false),
+            busy: AtomicBool::new(false),
+            removed: AtomicBool::new(false),
+            unreadable,
+            limited: AtomicBool::new(false),
+            seq,
+            dir,
+        }
+    }
+
     /// The record now.
     pub fn record(&self) -> JobRecord {
         lock(&self.record).clone()
@@ -185,25 +279,110 @@ impl Job {
         }
     }
 
+    /// Changes the record: writes the changed record to `job.json`, and only once it is
+    /// there shows it. If it cannot be written the job becomes `corrupt` (the detail goes
+    /// to the log, never into the record) and the error is returned. A removed job's
+    /// record is not written again.
     fn update(&self, f: impl FnOnce(&mut JobRecord)) -> Result<(), ApiError> {
-        let record = {
-            let mut r = lock(&self.record);
-            f(&mut r);
-            r.clone()
-        };
-        let bytes =
-            serde_json::to_vec_pretty(&record).map_err(|e| ApiError::Internal(e.to_string()))?;
-        write_atomic(&self.dir.join("job.json"), &bytes)
+        let _writing = lock(&self.persist);
+        self.update_locked(f)
+    }
+
+    fn update_locked(&self, f: impl FnOnce(&mut JobRecord)) -> Result<(), ApiError> {
+        if self.removed.load(Ordering::Acquire) {
+            return Ok(());
+        }
+        let mut next = self.record();
+        f(&mut next);
+        match save(&self.dir, &next) {
+            Ok(()) => {
+                *lock(&self.record) = next;
+                Ok(())
+            }
+            Err(detail) => {
+                tracing::error!(job = %next.id, error = %detail, "cannot save the job record");
+                let mut r = lock(&self.record);
+                r.state = JobState::Corrupt;
+                r.eta_s = None;
+                r.error = Some(CORRUPT_WRITE.into());
+                Err(ApiError::Internal(detail))
+            }
+        }
     }
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename, so readers (and a
-/// restarted server) see either the old file or the whole new one.
+/// The error of a job whose record could not be saved.
+const CORRUPT_WRITE: &str = "the job record cannot be saved; the server log has why";
+/// The error of a job whose record could not be read at start.
+const CORRUPT_READ: &str = "the job record cannot be read; delete the job";
+
+/// Writes `record` as `dir/job.json`; the error (for the log) names the file.
+fn save(dir: &Path, record: &JobRecord) -> Result<(), String> {
+    let path = dir.join("job.json");
+    let bytes = serde_json::to_vec_pretty(record).map_err(|e| e.to_string())?;
+    durable::write_atomic(&path, &bytes)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Writes `bytes` to `path` durably (see [`durable::write_atomic`]); the error's detail
+/// (for the log only) names the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ApiError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
+    durable::write_atomic(path, bytes)
         .map_err(|e| ApiError::Internal(format!("cannot write {}: {e}", path.display())))
+}
+
+/// Total bytes of the plain files in `dir`.
+fn dir_bytes(dir: &Path) -> u64 {
+    std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.metadata().ok())
+        .filter(|m| m.is_file())
+        .map(|m| m.len())
+        .sum()
+}
+
+fn now_s() -> u64 {
+    SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+/// The record listed for a job directory whose `job.json` cannot be read.
+fn unreadable_record(id: &str, dir: &Path) -> JobRecord {
+    let created_unix_s = std::fs::metadata(dir)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.duration_since(SystemTime::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_secs());
+    JobRecord {
+        id: id.to_owned(),
+        owner: anonymous(),
+        state: JobState::Corrupt,
+        frames_done: 0,
+        frames_total: 0,
+        eta_s: None,
+        files: vec![],
+        archive: false,
+        error: Some(CORRUPT_READ.into()),
+        created_unix_s,
+        resumes: 0,
+        bytes: dir_bytes(dir),
+        spec: JobSpec {
+            preset: None,
+            scene: None,
+            overrides: None,
+            frames: 0,
+            every: 1,
+            outputs: vec![],
+            surface: None,
+            camera: None,
+            style: None,
+            width: None,
+            height: None,
+        },
+    }
 }
 
 /// All jobs, live and reloaded.
@@ -213,66 +392,134 @@ pub struct Jobs {
     next: AtomicU64,
 }
 
+/// Prefix of a removed job's directory while it is being deleted; a restart deletes any.
+const TRASH_PREFIX: &str = ".trash-";
+
 impl Jobs {
-    /// Reads every job record under `data_dir/jobs`, marking unfinished ones interrupted.
+    /// Reads every job record under `data_dir/jobs`, marking unfinished ones interrupted
+    /// and unreadable ones corrupt, and removes what a killed server left half done
+    /// (temporary files, directories being deleted). Fails only if the jobs directory
+    /// itself cannot be made or listed.
     pub fn load(data_dir: &Path) -> std::io::Result<Self> {
         let root = data_dir.join("jobs");
         std::fs::create_dir_all(&root)?;
+        let mut found = Vec::new();
+        for entry in std::fs::read_dir(&root)?.flatten() {
+            let dir = entry.path();
+            let Some(name) = entry.file_name().to_str().map(str::to_owned) else {
+                continue;
+            };
+            if name.starts_with(TRASH_PREFIX) {
+                let _ = std::fs::remove_dir_all(&dir);
+                continue;
+            }
+            if !dir.is_dir() || !ids::plausible(&name) {
+                continue;
+            }
+            let leftovers = durable::remove_temp_files(&dir);
+            if leftovers > 0 {
+                tracing::info!(job = %name, leftovers, "removed temporary files");
+            }
+            let record = std::fs::read(dir.join("job.json"))
+                .map_err(|e| e.to_string())
+                .and_then(|t| serde_json::from_slice::<JobRecord>(&t).map_err(|e| e.to_string()))
+                .and_then(|r| {
+                    if r.id == name {
+                        Ok(r)
+                    } else {
+                        Err(format!("it names the job `{}`", r.id))
+                    }
+                });
+            let job = match record {
+                Ok(mut record) => {
+                    record.bytes = dir_bytes(&dir);
+                    let interrupted = record.state.active();
+                    if interrupted {
+                        record.state = JobState::Interrupted;
+                        record.eta_s = None;
+                    }
+                    let job = Job::new(record.clone(), dir, 0, false);
+                    if interrupted {
+                        // A failure leaves it corrupt (and logged); the server goes on.
+                        let _ = job.update(|_| {});
+                    }
+                    job
+                }
+                Err(why) => {
+                    tracing::warn!(job = %name, error = %why, "unreadable job record: listed as corrupt");
+                    Job::new(unreadable_record(&name, &dir), dir, 0, true)
+                }
+            };
+            found.push(job);
+        }
+        found.sort_by(|a, b| {
+            let (a, b) = (a.record(), b.record());
+            (a.created_unix_s, a.id).cmp(&(b.created_unix_s, b.id))
+        });
         let mut map = HashMap::new();
-        for entry in std::fs::read_dir(&root)? {
-            let dir = entry?.path();
-            let Ok(text) = std::fs::read(dir.join("job.json")) else {
-                continue;
-            };
-            let Ok(mut record) = serde_json::from_slice::<JobRecord>(&text) else {
-                tracing::warn!(dir = %dir.display(), "unreadable job record, skipped");
-                continue;
-            };
-            let job_dir = root.join(&record.id);
-            if job_dir != dir {
-                continue;
-            }
-            let interrupted = record.state.active();
-            if interrupted {
-                record.state = JobState::Interrupted;
-                record.eta_s = None;
-            }
-            let job = Arc::new(Job {
-                record: Mutex::new(record.clone()),
-                cancel: AtomicBool::new(false),
-                busy: AtomicBool::new(false),
-                dir: job_dir,
-            });
-            if interrupted {
-                job.update(|_| {})
-                    .map_err(|e| std::io::Error::other(e.detail()))?;
-            }
-            map.insert(record.id.clone(), job);
+        let count = found.len() as u64;
+        for (seq, mut job) in found.into_iter().enumerate() {
+            job.seq = seq as u64;
+            map.insert(job.record().id, Arc::new(job));
         }
         Ok(Self {
             map: Mutex::new(map),
             root,
-            next: AtomicU64::new(0),
+            next: AtomicU64::new(count),
         })
     }
 
+    /// Every job `owner` sees, oldest first.
+    pub fn list(&self, owner: &Owner) -> Vec<JobRecord> {
+        self.all_jobs()
+            .into_iter()
+            .map(|j| j.record())
+            .filter(|r| owner.sees(&r.owner))
+            .collect()
+    }
+
     /// Every job, oldest first.
-    pub fn list(&self) -> Vec<JobRecord> {
-        let mut all: Vec<_> = lock(&self.map).values().map(|j| j.record()).collect();
-        all.sort_by(|a, b| (a.created_unix_s, &a.id).cmp(&(b.created_unix_s, &b.id)));
+    fn all_jobs(&self) -> Vec<Arc<Job>> {
+        let mut all: Vec<_> = lock(&self.map).values().cloned().collect();
+        all.sort_by_key(|j| j.seq);
         all
     }
 
-    /// The job with that id.
-    pub fn get(&self, id: &str) -> Result<Arc<Job>, ApiError> {
+    /// Whether any job is running (shutdown waits for them).
+    pub fn any_running(&self) -> bool {
+        lock(&self.map)
+            .values()
+            .any(|j| j.record().state == JobState::Running)
+    }
+
+    /// The job with that id, if `owner` sees it (404 otherwise, as for no job).
+    pub fn get(&self, id: &str, owner: &Owner) -> Result<Arc<Job>, ApiError> {
         lock(&self.map)
             .get(id)
+            .filter(|j| owner.sees(&j.record().owner))
             .cloned()
             .ok_or_else(|| ApiError::NotFound(format!("no job `{id}`")))
     }
 
-    /// Checks a spec against the limits and the scene validator, and queues it.
-    pub fn create(&self, spec: JobSpec, limits: &ServerLimits) -> Result<Arc<Job>, ApiError> {
+    /// Bytes of job files `owner_name` keeps.
+    pub fn stored_bytes(&self, owner_name: &str) -> u64 {
+        lock(&self.map)
+            .values()
+            .map(|j| j.record())
+            .filter(|r| r.owner == owner_name)
+            .map(|r| r.bytes)
+            .sum()
+    }
+
+    /// Checks a spec against the limits, `owner`'s quotas and the scene validator, and
+    /// queues it.
+    pub fn create(
+        &self,
+        spec: JobSpec,
+        limits: &ServerLimits,
+        quotas: &Quotas,
+        owner: &Owner,
+    ) -> Result<Arc<Job>, ApiError> {
         if spec.frames == 0 {
             return Err(ApiError::field("frames", "must be at least 1"));
         }
@@ -312,70 +559,117 @@ impl Jobs {
             })?;
         spec.frame_params(limits.max_image_pixels)?;
         let mut map = lock(&self.map);
-        let active = map.values().filter(|j| j.record().state.active()).count();
-        if active >= limits.max_active_jobs {
-            return Err(too_many_jobs(active, limits));
-        }
-        let now = SystemTime::now()
-            .duration_since(SystemTime::UNIX_EPOCH)
-            .unwrap_or_default();
-        let id = format!(
-            "j{:x}{:02x}",
-            now.as_millis(),
-            self.next.fetch_add(1, Ordering::Relaxed) % 256
-        );
+        self.admit(&map, owner, limits, quotas)?;
+        let id = ids::random_id('j')?;
         let dir = self.root.join(&id);
-        std::fs::create_dir_all(&dir)
+        std::fs::create_dir(&dir)
             .map_err(|e| ApiError::Internal(format!("cannot create {}: {e}", dir.display())))?;
-        let job = Arc::new(Job {
-            record: Mutex::new(JobRecord {
-                id: id.clone(),
-                state: JobState::Queued,
-                frames_done: 0,
-                frames_total: spec.frames,
-                eta_s: None,
-                files: vec![],
-                archive: false,
-                error: None,
-                created_unix_s: now.as_secs(),
-                resumes: 0,
-                spec,
-            }),
-            cancel: AtomicBool::new(false),
-            busy: AtomicBool::new(false),
+        let record = JobRecord {
+            id: id.clone(),
+            owner: owner.name().to_owned(),
+            state: JobState::Queued,
+            frames_done: 0,
+            frames_total: spec.frames,
+            eta_s: None,
+            files: vec![],
+            archive: false,
+            error: None,
+            created_unix_s: now_s(),
+            resumes: 0,
+            bytes: 0,
+            spec,
+        };
+        if let Err(detail) = save(&dir, &record) {
+            let _ = std::fs::remove_dir_all(&dir);
+            return Err(ApiError::Internal(detail));
+        }
+        let job = Arc::new(Job::new(
+            record,
             dir,
-        });
-        job.update(|_| {})?;
+            self.next.fetch_add(1, Ordering::Relaxed),
+            false,
+        ));
+        job.limited.store(owner.quotas_apply(), Ordering::Relaxed);
         map.insert(id, job.clone());
         Ok(job)
     }
 
-    /// Queues an interrupted or cancelled job again, to go on from its last written
-    /// frame; the caller spawns [`run`]. 409 for a job in any other state, 429 past
-    /// `max_active_jobs`.
-    pub fn resume(&self, id: &str, limits: &ServerLimits) -> Result<Arc<Job>, ApiError> {
-        let map = lock(&self.map);
-        let job = map
-            .get(id)
-            .cloned()
-            .ok_or_else(|| ApiError::NotFound(format!("no job `{id}`")))?;
-        let state = job.record().state;
-        if !matches!(state, JobState::Interrupted | JobState::Cancelled) {
-            return Err(ApiError::Conflict(format!(
-                "job `{id}` is {}; only an interrupted or cancelled job can be resumed",
-                serde_json::to_value(state).map_or_else(|_| "?".into(), |v| v.to_string())
-            )));
-        }
-        let active = map.values().filter(|j| j.record().state.active()).count();
+    /// 429 unless one more active job of `owner` fits the server's limit and its quotas.
+    fn admit(
+        &self,
+        map: &HashMap<String, Arc<Job>>,
+        owner: &Owner,
+        limits: &ServerLimits,
+        quotas: &Quotas,
+    ) -> Result<(), ApiError> {
+        let records: Vec<JobRecord> = map.values().map(|j| j.record()).collect();
+        let active = records.iter().filter(|r| r.state.active()).count();
         if active >= limits.max_active_jobs {
             return Err(too_many_jobs(active, limits));
         }
+        if !owner.quotas_apply() {
+            return Ok(());
+        }
+        let mine = records.iter().filter(|r| r.owner == owner.name());
+        let (mine_active, mine_bytes) = mine.fold((0, 0), |(n, b), r| {
+            (n + usize::from(r.state.active()), b + r.bytes)
+        });
+        if mine_active >= quotas.owner_max_active_jobs {
+            return Err(exceeded(
+                Limit::OwnerMaxActiveJobs,
+                mine_active as u64,
+                1,
+                quotas.owner_max_active_jobs as u64,
+                "queued or running jobs",
+            ));
+        }
+        if mine_bytes >= quotas.owner_max_stored_bytes {
+            return Err(stored_full(mine_bytes, quotas));
+        }
+        Ok(())
+    }
+
+    /// Queues an interrupted, cancelled, failed or corrupt job again, to go on from its
+    /// last written frame; the caller spawns [`run`]. 409 for a job in any other state or
+    /// whose record was unreadable, 429 past `max_active_jobs` or the owner's quotas.
+    pub fn resume(
+        &self,
+        id: &str,
+        limits: &ServerLimits,
+        quotas: &Quotas,
+        owner: &Owner,
+    ) -> Result<Arc<Job>, ApiError> {
+        let map = lock(&self.map);
+        let job = map
+            .get(id)
+            .filter(|j| owner.sees(&j.record().owner))
+            .cloned()
+            .ok_or_else(|| ApiError::NotFound(format!("no job `{id}`")))?;
+        let state = job.record().state;
+        let resumable = matches!(
+            state,
+            JobState::Interrupted | JobState::Cancelled | JobState::Failed | JobState::Corrupt
+        );
+        if !resumable || job.unreadable {
+            return Err(ApiError::Conflict(format!(
+                "job `{id}` is {}{}; only an interrupted, cancelled, failed or corrupt job \
+                 with a readable record can be resumed",
+                state.name(),
+                if job.unreadable {
+                    " and unreadable"
+                } else {
+                    ""
+                }
+            )));
+        }
+        self.admit(&map, owner, limits, quotas)?;
         if job.busy.load(Ordering::Acquire) {
             return Err(ApiError::Conflict(format!(
                 "job `{id}` is still stopping; try again in a moment"
             )));
         }
         job.cancel.store(false, Ordering::Relaxed);
+        job.limited.store(owner.quotas_apply(), Ordering::Relaxed);
         job.update(|r| {
             r.state = JobState::Queued;
             r.error = None;
@@ -384,22 +678,101 @@ impl Jobs {
         Ok(job)
     }
 
-    /// Cancels an active job (it stops after its current frame) or removes a finished one
-    /// with its files. Returns whether it was cancelled (true) or removed (false).
-    pub fn remove(&self, id: &str) -> Result<bool, ApiError> {
-        let job = self.get(id)?;
+    /// Cancels an active job (it stops after its current frame; the cancel is on disk
+    /// before this returns) or removes a finished one with its files, for good. Returns
+    /// whether it was cancelled (true) or removed (false).
+    pub fn remove(&self, id: &str, owner: &Owner) -> Result<bool, ApiError> {
+        let job = self.get(id, owner)?;
+        let _writing = lock(&job.persist);
+        if job.removed.load(Ordering::Acquire) {
+            return Err(ApiError::NotFound(format!("no job `{id}`")));
+        }
         if job.record().state.active() {
             job.cancel.store(true, Ordering::Relaxed);
-            job.update(|r| {
+            job.update_locked(|r| {
                 r.state = JobState::Cancelled;
                 r.eta_s = None;
             })?;
             return Ok(true);
         }
-        lock(&self.map).remove(id);
-        let _ = std::fs::remove_dir_all(&job.dir);
+        self.discard(&job)?;
         Ok(false)
     }
+
+    /// Removes a finished job for good (the caller holds its `persist` lock): one rename
+    /// takes its directory out of sight, so a restart cannot find it however far the
+    /// deletion got.
+    fn discard(&self, job: &Job) -> Result<(), ApiError> {
+        let id = job.record().id;
+        let trash = self
+            .root
+            .join(format!("{TRASH_PREFIX}{}", ids::random_id('t')?));
+        match std::fs::rename(&job.dir, &trash) {
+            Ok(()) => {
+                let _ = durable::sync_dir(&self.root);
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(ApiError::Internal(format!(
+                    "cannot remove {}: {e}",
+                    job.dir.display()
+                )));
+            }
+        }
+        job.removed.store(true, Ordering::Release);
+        lock(&self.map).remove(&id);
+        // What a writer still in flight adds makes this fail; the next start finishes it.
+        let _ = std::fs::remove_dir_all(&trash);
+        Ok(())
+    }
+
+    /// Removes finished jobs created more than `max_age_s` before `now_s` (0: no age
+    /// bound), then the oldest finished ones while all jobs together keep more than
+    /// `max_bytes` (0: no bound). Returns the ids removed.
+    pub fn sweep(&self, now_s: u64, max_age_s: u64, max_bytes: u64) -> Vec<String> {
+        let all = self.all_jobs();
+        let mut total: u64 = all.iter().map(|j| j.record().bytes).sum();
+        let mut removed = Vec::new();
+        for job in all {
+            let r = job.record();
+            if r.state.active() {
+                continue;
+            }
+            let old = max_age_s > 0 && now_s.saturating_sub(r.created_unix_s) > max_age_s;
+            let over = max_bytes > 0 && total > max_bytes;
+            if !(old || over) {
+                continue;
+            }
+            let _writing = lock(&job.persist);
+            if job.removed.load(Ordering::Acquire) || job.record().state.active() {
+                continue;
+            }
+            match self.discard(&job) {
+                Ok(()) => {
+                    total = total.saturating_sub(r.bytes);
+                    removed.push(r.id);
+                }
+                Err(e) => {
+                    tracing::warn!(job = %r.id, error = %e.detail(), "retention: cannot remove")
+                }
+            }
+        }
+        removed
+    }
+}
+
+/// `owner_max_stored_bytes` is reached with `held` bytes.
+fn stored_full(held: u64, quotas: &Quotas) -> ApiError {
+    ApiError::limit(
+        Limit::OwnerMaxStoredBytes,
+        Some(held),
+        quotas.owner_max_stored_bytes,
+        format!(
+            "your jobs keep {held} bytes, your quota is {} (owner_max_stored_bytes); delete \
+             jobs first",
+            quotas.owner_max_stored_bytes
+        ),
+    )
 }
 
 /// `active` jobs are queued or running, as many as `max_active_jobs` allows.
@@ -421,7 +794,12 @@ pub async fn run(state: AppState, job: Arc<Job>) {
     let result = job.update(|r| {
         r.eta_s = None;
         match &outcome {
-            Ok(true) => r.state = JobState::Done,
+            // A cancel that came while the archive was written stands.
+            Ok(true) if r.state == JobState::Running => {
+                r.state = JobState::Done;
+                r.archive = true;
+            }
+            Ok(true) => {}
             Ok(false) if *state.shutdown.borrow() && r.state.active() => {
                 r.state = JobState::Interrupted
             }
@@ -445,12 +823,13 @@ pub async fn run(state: AppState, job: Arc<Job>) {
         tracing::error!(job = %job.record().id, error = %e.detail(), "cannot save job record");
     }
     job.busy.store(false, Ordering::Release);
+    super::retention::sweep(&state).await;
 }
 
 /// Simulates and writes every frame; Ok(true) when all are done and archived, Ok(false)
 /// when cancelled or shut down first.
 async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> {
-    let spec = job.record().spec;
+    let JobRecord { spec, owner, .. } = job.record();
     let (scene, _) = resolve_scene(
         spec.preset.as_deref(),
         spec.scene.as_ref(),
@@ -492,26 +871,34 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             return Ok(false);
         }
         let write = frame > written && frame % spec.every == 0;
+        if write && job.limited.load(Ordering::Relaxed) {
+            let held = state.jobs.stored_bytes(&owner);
+            if held >= state.config.quotas.owner_max_stored_bytes {
+                return Err(stored_full(held, &state.config.quotas));
+            }
+        }
         let dir = job.dir.clone();
         // The pipeline (simulation and render buffers) moves to the compute thread and
         // back each frame, so its buffers serve every frame of the job.
-        let (next, files) = state
+        let (next, (files, size)) = state
             .compute
             .run_as(Priority::Background, move || {
                 pipeline.advance()?;
                 let mut files = Vec::new();
                 if !write {
-                    return Ok((pipeline, files));
+                    return Ok((pipeline, (files, 0)));
                 }
                 let drawn = pipeline.draw(want).map_err(from_pipeline)?;
+                let mut size = 0;
                 for (bytes, ext) in [(drawn.glb, "glb"), (drawn.png, "png")] {
                     if let Some(bytes) = bytes {
                         let name = format!("frame_{frame:06}.{ext}");
                         write_atomic(&dir.join(&name), &bytes)?;
                         files.push(name);
+                        size += bytes.len() as u64;
                     }
                 }
-                Ok((pipeline, files))
+                Ok((pipeline, (files, size)))
             })
             .await?;
         pipeline = next;
@@ -526,28 +913,45 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             if r.state == JobState::Running {
                 r.frames_done = frame;
                 r.files.extend(files.iter().cloned());
+                r.bytes += size;
                 r.eta_s = Some(elapsed / frame as f64 * (spec.frames - frame) as f64);
             }
         })?;
     }
-    let (dir, files) = (job.dir.clone(), job.record().files);
-    state
+    // The archive's job.json is the record as it will read once done.
+    let mut done = job.record();
+    done.state = JobState::Done;
+    done.archive = true;
+    done.eta_s = None;
+    let record = serde_json::to_vec_pretty(&done).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let (dir, files) = (job.dir.clone(), done.files);
+    let size = state
         .compute
-        .run_as(Priority::Background, move || write_archive(&dir, &files))
+        .run_as(Priority::Background, move || {
+            write_archive(&dir, &files, &record)
+        })
         .await?;
-    job.update(|r| r.archive = true)?;
+    job.update(|r| r.bytes += size)?;
     Ok(true)
 }
 
-/// Packs the frame files and `job.json` into `archive.tar` (write, then rename).
-fn write_archive(dir: &Path, files: &[String]) -> Result<(), ApiError> {
-    let io = |e: std::io::Error| ApiError::Internal(format!("cannot write the archive: {e}"));
-    let tmp = dir.join("archive.tar.tmp");
-    let mut tar = tar::Builder::new(std::fs::File::create(&tmp).map_err(io)?);
-    for name in files.iter().map(String::as_str).chain(["job.json"]) {
-        tar.append_path_with_name(dir.join(name), name)
-            .map_err(io)?;
-    }
-    tar.into_inner().and_then(|f| f.sync_all()).map_err(io)?;
-    std::fs::rename(&tmp, dir.join("archive.tar")).map_err(io)
+/// Packs the frame files and `record` (as `job.json`) into `archive.tar`, durably; returns
+/// its size, bytes.
+fn write_archive(dir: &Path, files: &[String], record: &[u8]) -> Result<u64, ApiError> {
+    let path = dir.join("archive.tar");
+    durable::write_with(&path, |file| {
+        let mut tar = tar::Builder::new(file);
+        for name in files {
+            tar.append_path_with_name(dir.join(name), name)?;
+        }
+        let mut header = tar::Header::new_gnu();
+        header.set_size(record.len() as u64);
+        header.set_mode(0o644);
+        header.set_mtime(now_s());
+        header.set_cksum();
+        tar.append_data(&mut header, "job.json", record)?;
+        tar.finish()
+    })
+    .map_err(|e| ApiError::Internal(format!("cannot write {}: {e}", path.display())))?;
+    Ok(std::fs::metadata(&path).map_or(0, |m| m.len()))
 }

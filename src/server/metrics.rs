@@ -54,7 +54,7 @@ pub struct Metrics {
 impl Metrics {
     /// The text exposition of every metric.
     pub fn render(&self, state: &AppState) -> String {
-        let sessions = state.sessions.list();
+        let sessions = state.sessions.all();
         let running = sessions.iter().filter(|s| s.running().is_some()).count();
         let particles: usize = sessions.iter().map(|s| s.status().particles).sum();
         let rows: [(&str, &str, &str, u64); 12] = [

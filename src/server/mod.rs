@@ -11,19 +11,33 @@
 //!   `outputs`: particles and meshes; `render`: frames.
 //! - `compute`: the bounded pool all CPU work runs on.
 //! - `routes`: the route table and the handlers; `stream`: the WebSocket stream.
-//! - `jobs`: render jobs in the data directory; `metrics`: `/metrics`;
+//! - `jobs`: render jobs in the data directory; `durable`: fsynced atomic writes;
+//!   `retention`: how long finished jobs stay; `metrics`: `/metrics`;
 //!   `shutdown`: SIGINT/SIGTERM.
+//! - Security (docs/service.md, "Security"): `access` (the flags and the refusal to serve
+//!   off loopback without tokens), `auth` (bearer tokens, the middleware), `owner` (who a
+//!   request acts for), `host` (the `Host` allow-list), `cors`, `quota` (per-owner quotas
+//!   and rate limit), `ids` (random ids).
 
+pub mod access;
+pub mod auth;
 mod cache;
 pub mod compute;
 pub mod config;
+mod cors;
+pub mod durable;
 pub mod error;
 pub mod extract;
+pub mod host;
+pub mod ids;
 pub mod jobs;
 pub mod metrics;
 pub mod outputs;
+pub mod owner;
+pub mod quota;
 pub mod render;
 pub mod request_id;
+pub mod retention;
 pub mod routes;
 mod scene_input;
 pub mod sessions;
@@ -39,7 +53,6 @@ use axum::http::StatusCode;
 use tokio::net::TcpListener;
 use tokio::sync::{Semaphore, watch};
 use tower_http::compression::CompressionLayer;
-use tower_http::cors::CorsLayer;
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
@@ -57,6 +70,8 @@ use sessions::Sessions;
 pub struct Inner {
     /// The configuration the server runs with.
     pub config: Config,
+    /// Tokens, the `Host` allow-list and the per-owner rate limit.
+    pub access: access::Access,
     /// Live sessions.
     pub sessions: Sessions,
     /// Jobs, live and reloaded from the data directory.
@@ -74,24 +89,33 @@ pub struct Inner {
 /// Shared state handed to every handler.
 pub type AppState = Arc<Inner>;
 
-/// Builds the state: reads the data directory's jobs back (marking unfinished ones
-/// interrupted). `shutdown` becomes true when the server stops.
+/// Builds the state for a server listening on `config.addr`: reads the token file
+/// (refusing to serve off loopback without one) and the data directory's jobs (marking
+/// unfinished ones interrupted) and applies job retention. `shutdown` becomes true when the
+/// server stops.
 pub fn state(config: Config, shutdown: watch::Receiver<bool>) -> std::io::Result<AppState> {
+    let access = access::Access::new(&config.access, &config.quotas, config.addr)
+        .map_err(std::io::Error::other)?;
     let jobs = Arc::new(Jobs::load(&config.data_dir)?);
-    Ok(Arc::new(Inner {
-        sessions: Sessions::new(config.limits.clone()),
+    let state = Arc::new(Inner {
+        access,
+        sessions: Sessions::new(config.limits.clone(), config.quotas.clone()),
         compute: Compute::new(config.limits.compute_slots()),
         streams: Arc::new(Semaphore::new(config.limits.max_streams)),
         metrics: Metrics::default(),
         jobs,
         shutdown,
         config,
-    }))
+    });
+    retention::sweep_blocking(&state);
+    Ok(state)
 }
 
 /// The router with every route and layer.
 pub fn app(state: AppState) -> Router {
     let limits = &state.config.limits;
+    // Checked in `state`; an error here cannot happen.
+    let cors = cors::layer(&state.config.access.cors_origins).unwrap_or(None);
     let mut router = Router::new();
     for (path, methods) in routes::routes() {
         router = router.route(path, methods);
@@ -110,8 +134,14 @@ pub fn app(state: AppState) -> Router {
             state.clone(),
             extract::json_errors,
         ))
+        // Host check, tokens, rate limit: outside the handlers, inside the counting.
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::middleware,
+        ))
         .layer(axum::middleware::from_fn_with_state(state.clone(), count))
-        .layer(CorsLayer::permissive())
+        // Outside authentication: preflights carry no token.
+        .layer(tower::util::option_layer(cors))
         // One INFO line per request: its method, path, status and latency.
         .layer(
             TraceLayer::new_for_http()
@@ -141,16 +171,19 @@ async fn count(
 
 /// Serves on `listener` until `shutdown` resolves, then stops every session loop, closes
 /// every stream with a close frame, lets requests in flight finish and marks running jobs
-/// interrupted. `config.addr` is ignored: the listener decides.
+/// interrupted. `config.addr` is ignored: the listener decides (and off loopback, the
+/// server refuses to start without tokens).
 pub async fn run(
     listener: TcpListener,
     shutdown: impl Future<Output = ()> + Send + 'static,
-    config: Config,
+    mut config: Config,
 ) -> std::io::Result<()> {
     let (tx, rx) = watch::channel(false);
+    let addr = listener.local_addr()?;
+    config.addr = addr;
     let state = state(config, rx)?;
     let app = app(state.clone());
-    let addr = listener.local_addr()?;
+    tokio::spawn(retention::periodically(state.clone()));
     tracing::info!(%addr, "serving");
     let on_shutdown = {
         let state = state.clone();
@@ -165,12 +198,7 @@ pub async fn run(
         .await?;
     // Jobs see the flag before their next frame; give the one in flight time to land.
     for _ in 0..100 {
-        if !state
-            .jobs
-            .list()
-            .iter()
-            .any(|j| j.state == jobs::JobState::Running)
-        {
+        if !state.jobs.any_running() {
             break;
         }
         tokio::time::sleep(std::time::Duration::from_millis(50)).await;

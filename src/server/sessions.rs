@@ -15,6 +15,9 @@ use super::cache::FrameCache;
 pub use super::cache::Snapshot;
 use super::config::{Limit, ServerLimits};
 use super::error::ApiError;
+use super::ids;
+use super::owner::Owner;
+use super::quota::{Quotas, exceeded};
 use toonwater_engine::pipeline::FrameRenderer;
 use toonwater_engine::scene::{FluidParams, Scene, validate};
 use toonwater_engine::sim::{FrameReport, Health, Simulation};
@@ -66,8 +69,14 @@ pub struct SessionStatus {
 
 /// One simulation session.
 pub struct Session {
-    /// Session id (`s` and a number).
+    /// Session id (`s` and 24 random base32 letters).
     pub id: String,
+    /// The owner's name: only it (and admins) see the session.
+    pub owner: Arc<str>,
+    /// Creation order, for listing.
+    seq: u64,
+    /// Whether its owner is bound by per-owner quotas.
+    limited: bool,
     /// The scene the session was built from.
     pub scene: Scene,
     /// Its resolved fluid parameters.
@@ -212,35 +221,42 @@ impl Session {
 /// All live sessions.
 pub struct Sessions {
     map: Mutex<HashMap<String, Arc<Session>>>,
-    next_id: AtomicU64,
+    next_seq: AtomicU64,
     limits: ServerLimits,
+    quotas: Quotas,
 }
 
 impl Sessions {
-    /// An empty store enforcing `limits`.
-    pub fn new(limits: ServerLimits) -> Self {
+    /// An empty store enforcing `limits` and, for token holders, `quotas`.
+    pub fn new(limits: ServerLimits, quotas: Quotas) -> Self {
         Self {
             map: Mutex::new(HashMap::new()),
-            next_id: AtomicU64::new(1),
+            next_seq: AtomicU64::new(0),
             limits,
+            quotas,
         }
     }
 
     /// Validates `scene` and builds its session. Blocking (building fills the particle
     /// lattice): call it on the compute pool. `prefix` names where the scene came from in
-    /// error messages (`scene` or `overrides`).
-    pub fn create_blocking(&self, scene: Scene, prefix: &str) -> Result<Arc<Session>, ApiError> {
+    /// error messages (`scene` or `overrides`). The session belongs to `owner`.
+    pub fn create_blocking(
+        &self,
+        scene: Scene,
+        prefix: &str,
+        owner: &Owner,
+    ) -> Result<Arc<Session>, ApiError> {
         let valid = validate(&scene, &self.limits.scene_limits())
             .map_err(|e| ApiError::from_scene(prefix, e))?;
         let max_particles = valid.max_particles;
         // Check the limits before the (possibly large) allocation, again after it under the
         // lock so that concurrent creations cannot both pass.
-        self.admit(max_particles)?;
+        self.admit(max_particles, owner)?;
         let frame_dt = scene.solver.frame_dt;
         let sim = Simulation::new(valid);
+        let id = ids::random_id('s')?;
         let mut map = lock(&self.map);
-        self.admit_locked(&map, max_particles)?;
-        let id = format!("s{}", self.next_id.fetch_add(1, Ordering::Relaxed));
+        self.admit_locked(&map, max_particles, owner)?;
         let status = SessionStatus {
             id: id.clone(),
             scene: scene.name.clone(),
@@ -262,6 +278,9 @@ impl Sessions {
         };
         let session = Arc::new(Session {
             id: id.clone(),
+            owner: owner.name_arc(),
+            seq: self.next_seq.fetch_add(1, Ordering::Relaxed),
+            limited: owner.quotas_apply(),
             scene,
             fluid: *sim.fluid(),
             frames: watch::Sender::new(sim.frame()),
@@ -276,16 +295,20 @@ impl Sessions {
         Ok(session)
     }
 
-    fn admit(&self, particles: usize) -> Result<(), ApiError> {
+    fn admit(&self, particles: usize, owner: &Owner) -> Result<(), ApiError> {
         let map = lock(&self.map);
-        self.admit_locked(&map, particles)
+        self.admit_locked(&map, particles, owner)
     }
 
     fn admit_locked(
         &self,
         map: &HashMap<String, Arc<Session>>,
         particles: usize,
+        owner: &Owner,
     ) -> Result<(), ApiError> {
+        if owner.quotas_apply() {
+            self.admit_owner(map, particles, owner)?;
+        }
         if map.len() >= self.limits.max_sessions {
             return Err(ApiError::limit(
                 Limit::MaxSessions,
@@ -313,26 +336,73 @@ impl Sessions {
         Ok(())
     }
 
-    /// The session with that id.
-    pub fn get(&self, id: &str) -> Result<Arc<Session>, ApiError> {
+    /// 429 unless a session of `particles` more fits `owner`'s quotas.
+    fn admit_owner(
+        &self,
+        map: &HashMap<String, Arc<Session>>,
+        particles: usize,
+        owner: &Owner,
+    ) -> Result<(), ApiError> {
+        let mine: Vec<_> = map
+            .values()
+            .filter(|s| s.limited && *s.owner == *owner.name())
+            .collect();
+        let q = &self.quotas;
+        if mine.len() >= q.owner_max_sessions {
+            return Err(exceeded(
+                Limit::OwnerMaxSessions,
+                mine.len() as u64,
+                1,
+                q.owner_max_sessions as u64,
+                "live sessions",
+            ));
+        }
+        let used: usize = mine.iter().map(|s| s.status().max_particles).sum();
+        if used + particles > q.owner_max_particles {
+            return Err(exceeded(
+                Limit::OwnerMaxParticles,
+                used as u64,
+                particles as u64,
+                q.owner_max_particles as u64,
+                "sessions' particles",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The session with that id, if `owner` sees it (404 otherwise, as for no session).
+    pub fn get(&self, id: &str, owner: &Owner) -> Result<Arc<Session>, ApiError> {
         lock(&self.map)
             .get(id)
+            .filter(|s| owner.sees(&s.owner))
             .cloned()
             .ok_or_else(|| ApiError::NotFound(format!("no session `{id}`")))
     }
 
-    /// Every session, oldest first.
-    pub fn list(&self) -> Vec<Arc<Session>> {
+    /// Every session `owner` sees, oldest first.
+    pub fn list(&self, owner: &Owner) -> Vec<Arc<Session>> {
+        let mut mine = self.all();
+        mine.retain(|s| owner.sees(&s.owner));
+        mine
+    }
+
+    /// Every session, oldest first (for the server's own counts).
+    pub fn all(&self) -> Vec<Arc<Session>> {
         let mut all: Vec<_> = lock(&self.map).values().cloned().collect();
-        all.sort_by_key(|s| s.id[1..].parse::<u64>().unwrap_or(0));
+        all.sort_by_key(|s| s.seq);
         all
     }
 
-    /// Removes a session: its run loop stops and its streams close.
-    pub fn remove(&self, id: &str) -> Result<(), ApiError> {
-        let session = lock(&self.map)
-            .remove(id)
-            .ok_or_else(|| ApiError::NotFound(format!("no session `{id}`")))?;
+    /// Removes a session `owner` sees: its run loop stops and its streams close.
+    pub fn remove(&self, id: &str, owner: &Owner) -> Result<(), ApiError> {
+        let session = {
+            let mut map = lock(&self.map);
+            if !map.get(id).is_some_and(|s| owner.sees(&s.owner)) {
+                return Err(ApiError::NotFound(format!("no session `{id}`")));
+            }
+            map.remove(id)
+        }
+        .ok_or_else(|| ApiError::NotFound(format!("no session `{id}`")))?;
         session.pause();
         session.closed.send_replace(true);
         Ok(())

@@ -103,10 +103,11 @@ pub fn header(kind: u8, frame: u64, time: f64, payload_len: usize) -> [u8; HEADE
 pub async fn upgrade(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    owner: crate::server::owner::Owner,
     ApiQuery(q): ApiQuery<StreamQuery>,
     ws: WebSocketUpgrade,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id)?;
+    let session = state.sessions.get(&id, &owner)?;
     let kind = q.kind.unwrap_or_default();
     let every = q.every.unwrap_or(1);
     if !(1..=1000).contains(&every) {

@@ -43,11 +43,17 @@ impl TestServer {
 
     /// Starts a server on an existing data directory.
     pub async fn start_in(data_dir: PathBuf, limits: impl FnOnce(&mut ServerLimits)) -> TestServer {
+        Self::start_config(data_dir, |c| limits(&mut c.limits)).await
+    }
+
+    /// Starts a server on an existing data directory with the default configuration
+    /// changed by `change` (tokens, quotas, retention…).
+    pub async fn start_config(data_dir: PathBuf, change: impl FnOnce(&mut Config)) -> TestServer {
         let mut config = Config {
             data_dir: data_dir.clone(),
             ..Config::default()
         };
-        limits(&mut config.limits);
+        change(&mut config);
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let addr = listener.local_addr().unwrap();
         let (tx, rx) = tokio::sync::oneshot::channel::<()>();

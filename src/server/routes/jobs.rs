@@ -10,17 +10,22 @@ use crate::server::AppState;
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
 use crate::server::jobs::{self, JobRecord, JobSpec};
+use crate::server::owner::Owner;
 
 /// `POST /v1/jobs` → 202, `Location` and the record.
 pub async fn create(
     State(state): State<AppState>,
+    owner: Owner,
     ApiJson(spec): ApiJson<JobSpec>,
 ) -> Result<Response, ApiError> {
     let s = state.clone();
     // Validation sizes the scene: cheap, but it is engine work, so off the runtime.
     let job = state
         .compute
-        .run(move || s.jobs.create(spec, &s.config.limits))
+        .run(move || {
+            s.jobs
+                .create(spec, &s.config.limits, &s.config.quotas, &owner)
+        })
         .await?;
     tokio::spawn(jobs::run(state.clone(), job.clone()));
     let record = job.record();
@@ -37,37 +42,52 @@ pub async fn create(
 /// on from its last written frame.
 pub async fn resume(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let job = state.jobs.resume(&id, &state.config.limits)?;
+    let s = state.clone();
+    let id2 = id.clone();
+    // Resuming writes the record (an fsync): off the async threads.
+    let job = state
+        .compute
+        .run(move || {
+            s.jobs
+                .resume(&id2, &s.config.limits, &s.config.quotas, &owner)
+        })
+        .await?;
     tokio::spawn(jobs::run(state.clone(), job.clone()));
     Ok((StatusCode::ACCEPTED, axum::Json(job.record())).into_response())
 }
 
-/// `GET /v1/jobs`.
-pub async fn list(State(state): State<AppState>) -> axum::Json<serde_json::Value> {
-    axum::Json(serde_json::json!({ "jobs": state.jobs.list() }))
+/// `GET /v1/jobs`: the caller's jobs (an admin's: everyone's).
+pub async fn list(State(state): State<AppState>, owner: Owner) -> axum::Json<serde_json::Value> {
+    axum::Json(serde_json::json!({ "jobs": state.jobs.list(&owner) }))
 }
 
 /// `GET /v1/jobs/{id}`.
 pub async fn show(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<axum::Json<JobRecord>, ApiError> {
-    Ok(axum::Json(state.jobs.get(&id)?.record()))
+    Ok(axum::Json(state.jobs.get(&id, &owner)?.record()))
 }
 
 /// `DELETE /v1/jobs/{id}`: cancels an active job (200 and its record) or removes a
 /// finished one and its files (204).
 pub async fn remove(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     let jobs = state.jobs.clone();
-    let id2 = id.clone();
-    let cancelled = state.compute.run(move || jobs.remove(&id2)).await?;
+    let (id2, owner2) = (id.clone(), owner.clone());
+    let cancelled = state
+        .compute
+        .run(move || jobs.remove(&id2, &owner2))
+        .await?;
     if cancelled {
-        Ok(axum::Json(state.jobs.get(&id)?.record()).into_response())
+        Ok(axum::Json(state.jobs.get(&id, &owner)?.record()).into_response())
     } else {
         Ok(StatusCode::NO_CONTENT.into_response())
     }
@@ -76,14 +96,15 @@ pub async fn remove(
 /// `GET /v1/jobs/{id}/archive.tar`: every written file and `job.json`, once done.
 pub async fn archive(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
     req: Request,
 ) -> Result<Response, ApiError> {
-    let job = state.jobs.get(&id)?;
+    let job = state.jobs.get(&id, &owner)?;
     if !job.record().archive {
         return Err(ApiError::Conflict(format!(
-            "job `{id}` is {:?}; the archive exists once it is done",
-            job.record().state
+            "job `{id}` is {}; the archive exists once it is done",
+            job.record().state.name()
         )));
     }
     serve(job.file("archive.tar")?, "application/x-tar", req).await
@@ -92,12 +113,15 @@ pub async fn archive(
 /// `GET /v1/jobs/{id}/files/{name}`: one written frame file.
 pub async fn file(
     State(state): State<AppState>,
+    owner: Owner,
     Path((id, name)): Path<(String, String)>,
     req: Request,
 ) -> Result<Response, ApiError> {
-    let path = state.jobs.get(&id)?.file(&name)?;
+    let path = state.jobs.get(&id, &owner)?.file(&name)?;
     let mime = if name.ends_with(".png") {
         "image/png"
+    } else if name.ends_with(".tar") {
+        "application/x-tar"
     } else {
         "model/gltf-binary"
     };

@@ -8,6 +8,7 @@ use crate::server::AppState;
 use crate::server::error::ApiError;
 use crate::server::extract::ApiQuery;
 use crate::server::outputs::{MeshQuery, ParticlesJson, mesh_glb, particles_binary, snapshot};
+use crate::server::owner::Owner;
 use crate::server::render::{FrameQuery, frame_png};
 
 /// Whether the client asked for the binary layout. JSON is the default; an `Accept` that
@@ -46,10 +47,11 @@ fn frame_header(frame: u64) -> (header::HeaderName, HeaderValue) {
 /// `GET /v1/sessions/{id}/particles`.
 pub async fn particles(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id)?;
+    let session = state.sessions.get(&id, &owner)?;
     let binary = wants_binary(&headers)?;
     let snap = snapshot(&session, &state.compute).await?;
     let frame = frame_header(snap.frame);
@@ -83,10 +85,11 @@ pub async fn particles(
 /// `GET /v1/sessions/{id}/mesh.glb`.
 pub async fn mesh(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<MeshQuery>,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id)?;
+    let session = state.sessions.get(&id, &owner)?;
     let (frame, glb) = mesh_glb(&session, &state.compute, &q).await?;
     state.metrics.meshes.inc();
     Ok((
@@ -105,10 +108,11 @@ pub async fn mesh(
 /// `GET /v1/sessions/{id}/frame.png`.
 pub async fn frame(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<FrameQuery>,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id)?;
+    let session = state.sessions.get(&id, &owner)?;
     let params = q.check(state.config.limits.max_image_pixels)?;
     let (frame, png) = frame_png(&session, &state.compute, params).await?;
     Ok((

@@ -14,7 +14,8 @@ use crate::server::AppState;
 use crate::server::compute::Priority;
 use crate::server::config::Limit;
 use crate::server::error::ApiError;
-use crate::server::extract::{ApiJson, parse_json};
+use crate::server::extract::{ApiJson, optional_json};
+use crate::server::owner::Owner;
 use crate::server::scene_input::resolve_scene;
 use crate::server::sessions::{RunMode, Session, SessionStatus};
 
@@ -23,16 +24,20 @@ use crate::server::sessions::{RunMode, Session, SessionStatus};
 #[serde(deny_unknown_fields)]
 pub struct CreateSession {
     /// A preset name, or `scaled_dam_break:N` for the benchmark dam break of ≈N particles.
+    #[serde(default, deserialize_with = "crate::server::extract::not_null")]
     pub preset: Option<String>,
     /// A full scene (see `GET /v1/presets/{name}` for examples).
+    #[serde(default, deserialize_with = "crate::server::extract::not_null")]
     pub scene: Option<Value>,
     /// Merged into the preset or scene: objects merge key by key, anything else replaces.
+    #[serde(default, deserialize_with = "crate::server::extract::not_null")]
     pub overrides: Option<Value>,
 }
 
 /// `POST /v1/sessions` → 201, `Location` and the status.
 pub async fn create(
     State(state): State<AppState>,
+    owner: Owner,
     ApiJson(body): ApiJson<CreateSession>,
 ) -> Result<Response, ApiError> {
     let (scene, prefix) = resolve_scene(
@@ -43,7 +48,7 @@ pub async fn create(
     let sessions = state.clone();
     let session = state
         .compute
-        .run(move || sessions.sessions.create_blocking(scene, prefix))
+        .run(move || sessions.sessions.create_blocking(scene, prefix, &owner))
         .await?;
     state.metrics.sessions_created.inc();
     let location = format!("/v1/sessions/{}", session.id);
@@ -55,26 +60,33 @@ pub async fn create(
         .into_response())
 }
 
-/// `GET /v1/sessions`.
-pub async fn list(State(state): State<AppState>) -> axum::Json<Value> {
-    let all: Vec<SessionStatus> = state.sessions.list().iter().map(|s| s.status()).collect();
+/// `GET /v1/sessions`: the caller's sessions (an admin's: everyone's).
+pub async fn list(State(state): State<AppState>, owner: Owner) -> axum::Json<Value> {
+    let all: Vec<SessionStatus> = state
+        .sessions
+        .list(&owner)
+        .iter()
+        .map(|s| s.status())
+        .collect();
     axum::Json(serde_json::json!({ "sessions": all }))
 }
 
 /// `GET /v1/sessions/{id}`: answers at once, even while the session computes.
 pub async fn show(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    Ok(axum::Json(state.sessions.get(&id)?.status()))
+    Ok(axum::Json(state.sessions.get(&id, &owner)?.status()))
 }
 
 /// `DELETE /v1/sessions/{id}` → 204.
 pub async fn remove(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
-    state.sessions.remove(&id)?;
+    state.sessions.remove(&id, &owner)?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -95,15 +107,13 @@ fn one() -> u64 {
 /// optional (one frame).
 pub async fn step(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
+    headers: axum::http::HeaderMap,
     body: axum::body::Bytes,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    let session = state.sessions.get(&id)?;
-    let frames = if body.is_empty() {
-        1
-    } else {
-        parse_json::<StepBody>(&body)?.frames
-    };
+    let session = state.sessions.get(&id, &owner)?;
+    let frames = optional_json::<StepBody>(&headers, &body)?.map_or(1, |b| b.frames);
     let max = state.config.limits.max_frames_per_step;
     if frames == 0 {
         return Err(ApiError::field("frames", "must be at least 1"));
@@ -182,15 +192,13 @@ fn realtime() -> RunMode {
 /// `POST /v1/sessions/{id}/run`: steps continuously until paused. Body optional.
 pub async fn run(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
+    headers: axum::http::HeaderMap,
     body: axum::body::Bytes,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    let session = state.sessions.get(&id)?;
-    let mode = if body.is_empty() {
-        RunMode::Realtime
-    } else {
-        parse_json::<RunBody>(&body)?.mode
-    };
+    let session = state.sessions.get(&id, &owner)?;
+    let mode = optional_json::<RunBody>(&headers, &body)?.map_or(RunMode::Realtime, |b| b.mode);
     if let Some(f) = session.status().failure {
         return Err(ApiError::Conflict(format!(
             "the simulation has failed: {f}"
@@ -205,9 +213,10 @@ pub async fn run(
 /// `POST /v1/sessions/{id}/pause`: stops after the current frame.
 pub async fn pause(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    let session = state.sessions.get(&id)?;
+    let session = state.sessions.get(&id, &owner)?;
     session.pause();
     Ok(axum::Json(session.status()))
 }
