@@ -360,7 +360,9 @@ paths:
       operationId: sessionStream
       summary: WebSocket of meshes, particles or frames as the session runs.
       description: |
-        Upgrade with the usual WebSocket handshake. The client gets the current frame at
+        Upgrade with the usual WebSocket handshake. A browser, which cannot set
+        `Authorization` on a WebSocket, may offer the subprotocols `toonwater` and
+        `toonwater.bearer.TOKEN` instead; the server then answers `toonwater`. The client gets the current frame at
         once, then a message whenever the session is `every` frames past the last one sent.
         A slow client skips frames: nothing is queued. Every message is binary: a 32-byte
         little-endian header — magic `TWS1` (4 bytes), kind (u8: 1 particles, 2 mesh,

@@ -152,10 +152,17 @@ async fn an_unwritable_job_record_marks_that_job_corrupt_and_the_server_goes_on(
         !error.contains(dir.to_str().unwrap()) && !error.contains("job.json/"),
         "{error}"
     );
-    assert_eq!(
-        temp_files(&dir.join("jobs").join(&id)),
-        Vec::<String>::new()
-    );
+    // The run's last save may still be failing: what survives it is what counts.
+    let job_dir = dir.join("jobs").join(&id);
+    let mut left = temp_files(&job_dir);
+    for _ in 0..100 {
+        if left.is_empty() {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        left = temp_files(&job_dir);
+    }
+    assert_eq!(left, Vec::<String>::new());
     // Other work goes on.
     let other = post_job(&srv, json!({ "scene": small_scene(), "frames": 2 })).await;
     assert_eq!(wait_for(&srv, &other, finished).await["state"], "done");

@@ -176,6 +176,16 @@ mod tests {
     }
 
     #[test]
+    fn the_quota_flags_default_to_what_default_gives() {
+        use clap::{Args, Command, FromArgMatches};
+        let m = Quotas::augment_args(Command::new("serve")).get_matches_from(["serve"]);
+        assert_eq!(
+            format!("{:?}", Quotas::from_arg_matches(&m).unwrap()),
+            format!("{:?}", Quotas::default())
+        );
+    }
+
+    #[test]
     fn a_zero_rate_turns_the_limit_off() {
         let limiter = RateLimiter::new(&Quotas {
             owner_rate: 0.0,
