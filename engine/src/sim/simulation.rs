@@ -50,6 +50,20 @@ pub struct Simulation {
     due: Vec<(Vec3, Vec3)>,
     /// Due particles the site check dropped since the frame began.
     blocked: u32,
+    /// A frame stopped part-way by [`Simulation::step_frame_or_stop`]: where it got to.
+    partial: Option<PartialFrame>,
+}
+
+/// How far a stopped frame got: enough to go on with exactly the substeps it would have
+/// taken, so stopping never changes the result.
+#[derive(Clone, Debug)]
+struct PartialFrame {
+    /// Simulated time reached, seconds.
+    t: f64,
+    /// The frame's report so far.
+    report: FrameReport,
+    /// Particles alive when the frame began.
+    before: usize,
 }
 
 impl Simulation {
@@ -109,6 +123,7 @@ impl Simulation {
             phases: PhaseTimes::default(),
             due: Vec::new(),
             blocked: 0,
+            partial: None,
             particles,
             valid,
         };
@@ -237,22 +252,52 @@ impl Simulation {
     /// Advances exactly one frame (`solver.frame_dt` seconds) in as many substeps as the
     /// stability limits need, up to `solver.max_substeps`.
     pub fn step_frame(&mut self) -> Result<FrameReport, SimError> {
+        self.step_frame_or_stop(&|| false)
+            .map(|r| r.expect("a frame that is never stopped completes"))
+    }
+
+    /// Like [`Simulation::step_frame`], but asks `stop` before every substep: once it
+    /// answers true the frame is left part-way and `Ok(None)` is returned, with
+    /// [`Simulation::frame`] and [`Simulation::time`] still those of the last whole frame
+    /// (the particles are mid-frame). The next call goes on from that substep, so a frame
+    /// stopped any number of times ends in the same state, bit for bit, as one never
+    /// stopped. `stop` is how a caller bounds the time a frame may take (a frame can be
+    /// `solver.max_substeps` substeps long); it should be cheap, e.g. an atomic load.
+    pub fn step_frame_or_stop(
+        &mut self,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Option<FrameReport>, SimError> {
         if let Some(e) = &self.failed {
             return Err(e.clone());
         }
         let solver = &self.valid.scene.solver;
         let (frame_dt, max_substeps) = (solver.frame_dt as f64, solver.max_substeps);
         let t_end = (self.frame + 1) as f64 * frame_dt;
-        let mut t = self.frame as f64 * frame_dt;
-        let mut report = FrameReport {
-            frame: self.frame + 1,
-            time: t_end,
-            min_dt: f32::INFINITY,
-            ..Default::default()
+        let PartialFrame {
+            mut t,
+            mut report,
+            before,
+        } = match self.partial.take() {
+            Some(p) => p,
+            None => {
+                self.blocked = 0;
+                PartialFrame {
+                    t: self.frame as f64 * frame_dt,
+                    report: FrameReport {
+                        frame: self.frame + 1,
+                        time: t_end,
+                        min_dt: f32::INFINITY,
+                        ..Default::default()
+                    },
+                    before: self.particles.len(),
+                }
+            }
         };
-        let before = self.particles.len();
-        self.blocked = 0;
         loop {
+            if stop() {
+                self.partial = Some(PartialFrame { t, report, before });
+                return Ok(None);
+            }
             let remaining = t_end - t;
             let left = max_substeps - report.substeps;
             let mut n = (remaining / self.dt_limit() as f64).ceil().max(1.0);
@@ -284,7 +329,12 @@ impl Simulation {
         report.blocked = std::mem::take(&mut self.blocked);
         self.health = self.measure_health();
         report.health = self.health;
-        Ok(report)
+        Ok(Some(report))
+    }
+
+    /// Whether a frame was stopped part-way and not finished yet.
+    pub fn mid_frame(&self) -> bool {
+        self.partial.is_some()
     }
 
     fn unstable(&self, t: f64, reason: Instability) -> SimError {
