@@ -18,6 +18,12 @@ info:
     particles per session, 1,000,000 in total, 16 M neighbour-grid cells, 4,194,304 image
     pixels, 1,000 frames per step, 2,000 frames per job, 8 active jobs, 64 streams, 1 MiB
     bodies, 60 s per request.
+    Resource bounds (also flags): 256 MiB of cached outputs over all sessions, 64 MiB per
+    mesh or frame (`max_output_bytes`, estimated before computing), 1,000,000,000
+    particle-substeps per step at worst (`max_step_work`), 512 connections
+    (`max_connections`), 64 requests waiting for compute (`max_compute_queue`), 10 s to
+    send headers (also the keep-alive idle timeout); responses over 1 MiB go uncompressed.
+    A saturated server answers 503 with `Retry-After`.
 servers:
   - url: http://127.0.0.1:8080
 paths:
@@ -143,6 +149,7 @@ paths:
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/Invalid" }
         "429": { $ref: "#/components/responses/TooMany" }
+        "503": { $ref: "#/components/responses/Unavailable" }
     get:
       operationId: listSessions
       summary: Every live session's status.
@@ -207,6 +214,7 @@ paths:
         "409": { $ref: "#/components/responses/Conflict" }
         "413": { $ref: "#/components/responses/TooLarge" }
         "422": { $ref: "#/components/responses/Invalid" }
+        "503": { $ref: "#/components/responses/Unavailable" }
   /v1/sessions/{id}/run:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -280,6 +288,7 @@ paths:
               schema: { type: string, contentMediaType: application/octet-stream }
         "404": { $ref: "#/components/responses/NotFound" }
         "406": { $ref: "#/components/responses/NotAcceptable" }
+        "503": { $ref: "#/components/responses/Unavailable" }
   /v1/sessions/{id}/mesh.glb:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -305,6 +314,7 @@ paths:
               schema: { type: string, contentMediaType: model/gltf-binary }
         "404": { $ref: "#/components/responses/NotFound" }
         "422": { $ref: "#/components/responses/Invalid" }
+        "503": { $ref: "#/components/responses/Unavailable" }
   /v1/sessions/{id}/frame.png:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -324,6 +334,7 @@ paths:
               schema: { type: string, contentMediaType: image/png }
         "404": { $ref: "#/components/responses/NotFound" }
         "422": { $ref: "#/components/responses/Invalid" }
+        "503": { $ref: "#/components/responses/Unavailable" }
   /v1/sessions/{id}/stream:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -338,8 +349,11 @@ paths:
         3 frame), 3 reserved bytes, frame (u64), simulated time (f64, s), payload length
         (u32), 4 reserved bytes — then the payload: the binary particle layout of
         `/particles`, a `.glb`, or a PNG. The server closes with 1001 when the session is
-        deleted or the server stops, 1011 if the output cannot be made, and answers a
-        client's close with 1000.
+        deleted or the server stops, 1011 if the output cannot be made, 1013 when the
+        compute queue is full, and echoes a client's close frame. A broken frame closes
+        with 1002, text that is not UTF-8 with 1007, a message past 64 KiB with 1009, and
+        more than 64 messages at once or 8 per second after (pings included) with 1008. A
+        client that does not read for 10 s or is silent for 75 s is dropped.
       parameters:
         - name: kind
           in: query
@@ -603,6 +617,15 @@ components:
           schema: { $ref: "#/components/schemas/Error" }
     NotAcceptable:
       description: The `Accept` header allows neither JSON nor octet-stream (`not_acceptable`).
+      content:
+        application/json:
+          schema: { $ref: "#/components/schemas/Error" }
+    Unavailable:
+      description: The server is saturated (`limit_exceeded`, `max_compute_queue` or `max_connections`); try again after `Retry-After` seconds.
+      headers:
+        Retry-After:
+          description: Seconds to wait before trying again.
+          schema: { type: integer }
       content:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }

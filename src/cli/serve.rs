@@ -22,7 +22,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .init();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let addr = args.config.addr;
-    runtime.block_on(async move {
+    let result = runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(addr)
             .await
             .with_context(|| format!("cannot listen on --addr {addr}"))?;
@@ -33,5 +33,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         server::run(listener, server::shutdown::signal(), args.config)
             .await
             .context("the server stopped")
-    })
+    });
+    // The grace period is over: a step, mesh or job frame still computing on a blocking
+    // thread is abandoned (the process exits under it) instead of being waited for.
+    runtime.shutdown_timeout(std::time::Duration::from_millis(100));
+    result
 }

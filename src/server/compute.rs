@@ -19,6 +19,7 @@ use std::time::Duration;
 use tokio::sync::oneshot;
 use tokio::time::Instant;
 
+use super::config::Limit;
 use super::error::ApiError;
 
 /// How long background work may be passed over before it is served first: long enough
@@ -43,6 +44,10 @@ struct Queue {
     interactive_running: usize,
     interactive: VecDeque<oneshot::Sender<Permit>>,
     background: VecDeque<(Instant, oneshot::Sender<Permit>)>,
+    /// Most interactive waiters; past it a request is refused with 503 at once rather
+    /// than queued past its timeout. Background waiters are bounded by their sources
+    /// (one per running session, one per active job).
+    max_waiting: usize,
 }
 
 impl Queue {
@@ -135,6 +140,17 @@ impl Gate {
     async fn acquire(self: &Arc<Self>, priority: Priority) -> Result<Permit, ApiError> {
         let rx = {
             let mut q = self.lock();
+            if priority == Priority::Interactive && q.interactive.len() >= q.max_waiting {
+                return Err(ApiError::limit(
+                    Limit::MaxComputeQueue,
+                    Some(q.interactive.len() as u64 + 1),
+                    q.max_waiting as u64,
+                    format!(
+                        "{} requests are waiting for the compute pool, the limit; try again",
+                        q.interactive.len()
+                    ),
+                ));
+            }
             let (tx, rx) = oneshot::channel();
             match priority {
                 Priority::Interactive => q.interactive.push_back(tx),
@@ -158,12 +174,19 @@ pub struct Compute {
 }
 
 impl Compute {
-    /// A pool that runs at most `slots` tasks at once.
+    /// A pool that runs at most `slots` tasks at once, with no bound on waiters.
     pub fn new(slots: usize) -> Self {
+        Self::bounded(slots, usize::MAX)
+    }
+
+    /// A pool that runs at most `slots` tasks at once and refuses interactive work (503,
+    /// `max_compute_queue`) while `max_waiting` interactive tasks already wait.
+    pub fn bounded(slots: usize, max_waiting: usize) -> Self {
         Self {
             gate: Arc::new(Gate {
                 queue: Mutex::new(Queue {
                     free: slots.max(1),
+                    max_waiting,
                     ..Queue::default()
                 }),
             }),
@@ -299,6 +322,38 @@ mod tests {
         )
         .await;
         assert_eq!(o, ["first", "second"]);
+    }
+
+    #[tokio::test]
+    async fn no_backpressure_a_full_queue_refuses_interactive_work_with_503() {
+        let compute = Compute::bounded(1, 2);
+        let (release, blocker) = hold_a_slot(&compute).await;
+        let waiters: Vec<_> = (0..2)
+            .map(|_| {
+                let c = compute.clone();
+                tokio::spawn(async move { c.run(|| Ok(())).await })
+            })
+            .collect();
+        while compute.gate.lock().interactive.len() < 2 {
+            tokio::task::yield_now().await;
+        }
+        let refused = compute.run(|| Ok(())).await.unwrap_err();
+        assert_eq!(
+            refused.status_code().0,
+            axum::http::StatusCode::SERVICE_UNAVAILABLE
+        );
+        // Background work still queues: its sources are bounded elsewhere.
+        let background = {
+            let c = compute.clone();
+            tokio::spawn(async move { c.run_as(Priority::Background, || Ok(())).await })
+        };
+        release.send(()).unwrap();
+        blocker.await.unwrap().unwrap();
+        for w in waiters {
+            w.await.unwrap().unwrap();
+        }
+        background.await.unwrap().unwrap();
+        assert_eq!(compute.free_slots(), 1);
     }
 
     #[tokio::test]

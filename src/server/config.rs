@@ -37,6 +37,24 @@ pub const DEFAULT_MAX_BODY_BYTES: usize = 1 << 20;
 pub const DEFAULT_REQUEST_TIMEOUT_S: u64 = 60;
 /// Default [`ServerLimits::compute_slots`]: 0, one per core.
 pub const DEFAULT_COMPUTE_SLOTS: usize = 0;
+/// Default [`ServerLimits::max_cache_bytes`]: 256 MiB, bytes.
+pub const DEFAULT_MAX_CACHE_BYTES: usize = 256 << 20;
+/// Default [`ServerLimits::max_output_bytes`]: 64 MiB, bytes.
+pub const DEFAULT_MAX_OUTPUT_BYTES: u64 = 64 << 20;
+/// Default [`ServerLimits::max_step_work`], particle-substeps.
+pub const DEFAULT_MAX_STEP_WORK: u64 = 1_000_000_000;
+/// Default [`ServerLimits::shutdown_grace_s`], seconds.
+pub const DEFAULT_SHUTDOWN_GRACE_S: u64 = 10;
+/// Default [`ServerLimits::header_read_timeout_s`], seconds.
+pub const DEFAULT_HEADER_READ_TIMEOUT_S: u64 = 10;
+/// Default [`ServerLimits::max_connections`], connections.
+pub const DEFAULT_MAX_CONNECTIONS: usize = 512;
+/// Default [`ServerLimits::max_compress_bytes`]: 1 MiB, bytes.
+pub const DEFAULT_MAX_COMPRESS_BYTES: u64 = 1 << 20;
+/// Default [`ServerLimits::session_ttl_s`]: one hour, seconds.
+pub const DEFAULT_SESSION_TTL_S: u64 = 3_600;
+/// Default [`ServerLimits::max_compute_queue`], requests.
+pub const DEFAULT_MAX_COMPUTE_QUEUE: usize = 64;
 
 /// Settings of one server. `Config::default()` is what `toonwater serve` runs with.
 #[derive(Clone, Debug, clap::Args)]
@@ -113,9 +131,75 @@ pub struct ServerLimits {
     /// Most CPU tasks (steps, meshes, frames) computing at once; 0 means one per core.
     #[arg(long, env = "TOONWATER_COMPUTE_SLOTS", default_value_t = DEFAULT_COMPUTE_SLOTS)]
     pub compute_slots: usize,
+    /// Most bytes of encoded meshes and frames cached over all sessions together; the
+    /// least recently used go first, a session's older frames as soon as it steps.
+    #[arg(long, env = "TOONWATER_MAX_CACHE_BYTES", default_value_t = DEFAULT_MAX_CACHE_BYTES)]
+    pub max_cache_bytes: usize,
+    /// Largest mesh or frame one request may produce, bytes (422 past it): estimated from
+    /// the parameters before computing, checked again on the result.
+    #[arg(
+        long,
+        env = "TOONWATER_MAX_OUTPUT_BYTES",
+        default_value_t = DEFAULT_MAX_OUTPUT_BYTES
+    )]
+    pub max_output_bytes: u64,
+    /// Most work one step may need at worst, particle-substeps: the scene's particle
+    /// capacity × `solver.max_substeps` × frames (422 past it, naming
+    /// `solver.max_substeps` when creating a session, `frames` when stepping).
+    #[arg(long, env = "TOONWATER_MAX_STEP_WORK", default_value_t = DEFAULT_MAX_STEP_WORK)]
+    pub max_step_work: u64,
+    /// On SIGTERM or SIGINT, how long requests in flight and running jobs may take to
+    /// finish, seconds; then the process exits whatever is still computing.
+    #[arg(
+        long,
+        env = "TOONWATER_SHUTDOWN_GRACE_S",
+        default_value_t = DEFAULT_SHUTDOWN_GRACE_S
+    )]
+    pub shutdown_grace_s: u64,
+    /// Longest a connection may take to send a request's headers, seconds; also how long
+    /// an idle keep-alive connection stays open.
+    #[arg(
+        long,
+        env = "TOONWATER_HEADER_READ_TIMEOUT_S",
+        default_value_t = DEFAULT_HEADER_READ_TIMEOUT_S
+    )]
+    pub header_read_timeout_s: u64,
+    /// Most TCP connections open at once (WebSocket streams count until upgraded); past
+    /// it a connection gets 503 with `Retry-After` and is closed.
+    #[arg(long, env = "TOONWATER_MAX_CONNECTIONS", default_value_t = DEFAULT_MAX_CONNECTIONS)]
+    pub max_connections: usize,
+    /// Largest response gzip-compressed, bytes; larger ones go uncompressed, so
+    /// compression never holds an async thread for long.
+    #[arg(
+        long,
+        env = "TOONWATER_MAX_COMPRESS_BYTES",
+        default_value_t = DEFAULT_MAX_COMPRESS_BYTES
+    )]
+    pub max_compress_bytes: u64,
+    /// Most requests waiting for a compute slot at once (503 with `Retry-After` past it).
+    #[arg(
+        long,
+        env = "TOONWATER_MAX_COMPUTE_QUEUE",
+        default_value_t = DEFAULT_MAX_COMPUTE_QUEUE
+    )]
+    pub max_compute_queue: usize,
+    /// A session no request has named and no stream has watched for this long is
+    /// deleted, seconds; 0 keeps sessions until they are deleted.
+    #[arg(long, env = "TOONWATER_SESSION_TTL_S", default_value_t = DEFAULT_SESSION_TTL_S)]
+    pub session_ttl_s: u64,
 }
 
 impl ServerLimits {
+    /// The shutdown grace period as a duration.
+    pub fn shutdown_grace(&self) -> Duration {
+        Duration::from_secs(self.shutdown_grace_s)
+    }
+
+    /// The header-read (and keep-alive idle) timeout as a duration.
+    pub fn header_read_timeout(&self) -> Duration {
+        Duration::from_secs(self.header_read_timeout_s.max(1))
+    }
+
     /// The request timeout as a duration.
     pub fn request_timeout(&self) -> Duration {
         Duration::from_secs(self.request_timeout_s)
@@ -154,6 +238,15 @@ impl Default for ServerLimits {
             max_body_bytes: DEFAULT_MAX_BODY_BYTES,
             request_timeout_s: DEFAULT_REQUEST_TIMEOUT_S,
             compute_slots: DEFAULT_COMPUTE_SLOTS,
+            max_cache_bytes: DEFAULT_MAX_CACHE_BYTES,
+            max_output_bytes: DEFAULT_MAX_OUTPUT_BYTES,
+            max_step_work: DEFAULT_MAX_STEP_WORK,
+            shutdown_grace_s: DEFAULT_SHUTDOWN_GRACE_S,
+            header_read_timeout_s: DEFAULT_HEADER_READ_TIMEOUT_S,
+            max_connections: DEFAULT_MAX_CONNECTIONS,
+            max_compress_bytes: DEFAULT_MAX_COMPRESS_BYTES,
+            max_compute_queue: DEFAULT_MAX_COMPUTE_QUEUE,
+            session_ttl_s: DEFAULT_SESSION_TTL_S,
         }
     }
 }
@@ -196,6 +289,14 @@ pub enum Limit {
     RequestTimeout,
     /// The surface stage's `SurfaceParams::max_cells` (not a flag).
     SurfaceMaxCells,
+    /// [`ServerLimits::max_output_bytes`].
+    MaxOutputBytes,
+    /// [`ServerLimits::max_step_work`].
+    MaxStepWork,
+    /// [`ServerLimits::max_connections`].
+    MaxConnections,
+    /// [`ServerLimits::max_compute_queue`].
+    MaxComputeQueue,
 }
 
 impl Limit {
@@ -214,11 +315,16 @@ impl Limit {
             Limit::MaxBodyBytes => "max_body_bytes",
             Limit::RequestTimeout => "request_timeout_s",
             Limit::SurfaceMaxCells => "surface_max_cells",
+            Limit::MaxOutputBytes => "max_output_bytes",
+            Limit::MaxStepWork => "max_step_work",
+            Limit::MaxConnections => "max_connections",
+            Limit::MaxComputeQueue => "max_compute_queue",
         }
     }
 
     /// The status a request past it gets: 429 for what other requests hold (come back
-    /// later), 413 for the body, 408 for time, 422 for what the request itself asked.
+    /// later), 503 (with `Retry-After`) when the whole server is saturated, 413 for the
+    /// body, 408 for time, 422 for what the request itself asked.
     pub fn status(self) -> StatusCode {
         match self {
             Limit::MaxSessions
@@ -232,12 +338,15 @@ impl Limit {
             | Limit::MaxImagePixels
             | Limit::MaxFramesPerStep
             | Limit::MaxFramesPerJob
-            | Limit::SurfaceMaxCells => StatusCode::UNPROCESSABLE_ENTITY,
+            | Limit::SurfaceMaxCells
+            | Limit::MaxOutputBytes
+            | Limit::MaxStepWork => StatusCode::UNPROCESSABLE_ENTITY,
+            Limit::MaxConnections | Limit::MaxComputeQueue => StatusCode::SERVICE_UNAVAILABLE,
         }
     }
 
     /// Every limit, in the order of [`ServerLimits`]' fields.
-    pub const ALL: [Limit; 12] = [
+    pub const ALL: [Limit; 16] = [
         Limit::MaxSessions,
         Limit::MaxParticles,
         Limit::MaxTotalParticles,
@@ -249,6 +358,10 @@ impl Limit {
         Limit::MaxStreams,
         Limit::MaxBodyBytes,
         Limit::RequestTimeout,
+        Limit::MaxOutputBytes,
+        Limit::MaxStepWork,
+        Limit::MaxConnections,
+        Limit::MaxComputeQueue,
         Limit::SurfaceMaxCells,
     ];
 }

@@ -42,6 +42,9 @@ pub enum ApiError {
         max: u64,
         /// What was asked and what the limit is, for people.
         message: String,
+        /// The request's field or parameter that asked past it, when one did (e.g.
+        /// `cell_size` for a mesh past `max_output_bytes`).
+        field: Option<String>,
     },
     /// No such session, job, file or route (404 `not_found`).
     #[error("{0}")]
@@ -108,7 +111,16 @@ impl ApiError {
             asked,
             max,
             message: message.into(),
+            field: None,
         }
+    }
+
+    /// This error naming `field` as what asked past its limit (a no-op on other errors).
+    pub fn on_field(mut self, name: impl Into<String>) -> Self {
+        if let ApiError::Limit { field, .. } = &mut self {
+            *field = Some(name.into());
+        }
+        self
     }
 
     /// The status and the machine-readable code.
@@ -205,7 +217,7 @@ impl IntoResponse for ApiError {
         }
         let (field, limit) = match &self {
             ApiError::InvalidField { field, .. } => (Some(field.as_str()), None),
-            ApiError::Limit { limit, .. } => (None, Some(limit.name())),
+            ApiError::Limit { limit, field, .. } => (field.as_deref(), Some(limit.name())),
             _ => (None, None),
         };
         let body = Body {
@@ -217,7 +229,15 @@ impl IntoResponse for ApiError {
                 request_id,
             },
         };
-        (status, axum::Json(body)).into_response()
+        let mut res = (status, axum::Json(body)).into_response();
+        if status == StatusCode::SERVICE_UNAVAILABLE {
+            // Saturation clears as work in flight finishes: about a second.
+            res.headers_mut().insert(
+                axum::http::header::RETRY_AFTER,
+                axum::http::HeaderValue::from_static("1"),
+            );
+        }
+        res
     }
 }
 

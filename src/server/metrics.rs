@@ -57,7 +57,7 @@ impl Metrics {
         let sessions = state.sessions.list();
         let running = sessions.iter().filter(|s| s.running().is_some()).count();
         let particles: usize = sessions.iter().map(|s| s.status().particles).sum();
-        let rows: [(&str, &str, &str, u64); 12] = [
+        let rows: [(&str, &str, &str, u64); 13] = [
             (
                 "toonwater_http_requests_total",
                 "counter",
@@ -123,6 +123,12 @@ impl Metrics {
                 "counter",
                 "stream messages sent",
                 self.stream_messages.get(),
+            ),
+            (
+                "toonwater_output_cache_bytes",
+                "gauge",
+                "bytes of cached meshes and frames over all sessions",
+                state.outputs.bytes() as u64,
             ),
             (
                 "toonwater_job_frames_total",

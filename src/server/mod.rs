@@ -7,19 +7,24 @@
 //! - `error`: [`ApiError`], the one error type, and its JSON shape; `request_id`: the id
 //!   every response carries and every server error is logged under.
 //! - `extract`: JSON and query extractors whose rejections use that shape.
-//! - `sessions`: the session store; `cache`: per-frame derived outputs;
+//! - `sessions`: the session store; `cache`: snapshots and the server-wide output cache;
 //!   `outputs`: particles and meshes; `render`: frames.
-//! - `compute`: the bounded pool all CPU work runs on.
-//! - `routes`: the route table and the handlers; `stream`: the WebSocket stream.
-//! - `jobs`: render jobs in the data directory; `metrics`: `/metrics`;
+//! - `compute`: the bounded pool all CPU work runs on; `listen`: the accept loop, with
+//!   the connection cap and header timeouts.
+//! - `routes`: the route table and the handlers; `stream`: the WebSocket stream;
+//!   `ws_guard`: what a stream's client may send.
+//! - `jobs`: render jobs in the data directory; `metrics`: `/metrics`; `expiry`: idle
+//!   sessions;
 //!   `shutdown`: SIGINT/SIGTERM.
 
-mod cache;
+pub mod cache;
 pub mod compute;
 pub mod config;
 pub mod error;
+pub mod expiry;
 pub mod extract;
 pub mod jobs;
+pub mod listen;
 pub mod metrics;
 pub mod outputs;
 pub mod render;
@@ -29,6 +34,7 @@ mod scene_input;
 pub mod sessions;
 pub mod shutdown;
 pub mod stream;
+pub mod ws_guard;
 
 use std::future::Future;
 use std::sync::Arc;
@@ -39,6 +45,7 @@ use axum::http::StatusCode;
 use tokio::net::TcpListener;
 use tokio::sync::{Semaphore, watch};
 use tower_http::compression::CompressionLayer;
+use tower_http::compression::predicate::{DefaultPredicate, Predicate};
 use tower_http::cors::CorsLayer;
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
@@ -48,6 +55,7 @@ use tracing::Level;
 pub use config::{Config, ServerLimits};
 pub use error::ApiError;
 
+use cache::OutputCache;
 use compute::Compute;
 use jobs::Jobs;
 use metrics::Metrics;
@@ -63,8 +71,12 @@ pub struct Inner {
     pub jobs: Arc<Jobs>,
     /// The CPU pool.
     pub compute: Compute,
+    /// Encoded meshes and frames of every session, under `max_cache_bytes`.
+    pub outputs: Arc<OutputCache>,
     /// Counters for `/metrics`.
     pub metrics: Metrics,
+    /// When each session was last named by a request, for idle expiry.
+    pub last_seen: expiry::LastSeen,
     /// One permit per open stream.
     pub streams: Arc<Semaphore>,
     /// Becomes true when the server shuts down.
@@ -80,9 +92,14 @@ pub fn state(config: Config, shutdown: watch::Receiver<bool>) -> std::io::Result
     let jobs = Arc::new(Jobs::load(&config.data_dir)?);
     Ok(Arc::new(Inner {
         sessions: Sessions::new(config.limits.clone()),
-        compute: Compute::new(config.limits.compute_slots()),
+        compute: Compute::bounded(
+            config.limits.compute_slots(),
+            config.limits.max_compute_queue,
+        ),
+        outputs: Arc::new(OutputCache::new(config.limits.max_cache_bytes)),
         streams: Arc::new(Semaphore::new(config.limits.max_streams)),
         metrics: Metrics::default(),
+        last_seen: expiry::LastSeen::default(),
         jobs,
         shutdown,
         config,
@@ -98,7 +115,10 @@ pub fn app(state: AppState) -> Router {
     }
     router
         .fallback(|| async { ApiError::NotFound("no such route".into()) })
-        .layer(CompressionLayer::new())
+        .layer(
+            CompressionLayer::new()
+                .compress_when(DefaultPredicate::new().and(SizeAtMost(limits.max_compress_bytes))),
+        )
         .layer(DefaultBodyLimit::max(limits.max_body_bytes))
         .layer(RequestBodyLimitLayer::new(limits.max_body_bytes))
         .layer(TimeoutLayer::with_status_code(
@@ -111,6 +131,10 @@ pub fn app(state: AppState) -> Router {
             extract::json_errors,
         ))
         .layer(axum::middleware::from_fn_with_state(state.clone(), count))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            expiry::middleware,
+        ))
         .layer(CorsLayer::permissive())
         // One INFO line per request: its method, path, status and latency.
         .layer(
@@ -139,9 +163,31 @@ async fn count(
     res
 }
 
-/// Serves on `listener` until `shutdown` resolves, then stops every session loop, closes
-/// every stream with a close frame, lets requests in flight finish and marks running jobs
-/// interrupted. `config.addr` is ignored: the listener decides.
+/// Compresses only responses whose size is known and at most this many bytes: gzip of a
+/// large mesh would hold an async thread for seconds and stall every other request.
+#[derive(Clone, Copy, Debug)]
+pub struct SizeAtMost(pub u64);
+
+impl Predicate for SizeAtMost {
+    fn should_compress<B>(&self, response: &axum::http::Response<B>) -> bool
+    where
+        B: http_body::Body,
+    {
+        let header = response
+            .headers()
+            .get(axum::http::header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok()?.parse::<u64>().ok());
+        header
+            .or(response.body().size_hint().exact())
+            .is_some_and(|n| n <= self.0)
+    }
+}
+
+/// Serves on `listener` until `shutdown` resolves, then stops every session loop and step
+/// (they stop between substeps), closes every stream with a close frame, and gives
+/// requests in flight and running jobs `shutdown_grace_s` to finish before it returns
+/// (jobs still running are then marked interrupted when the server next starts).
+/// `config.addr` is ignored: the listener decides.
 pub async fn run(
     listener: TcpListener,
     shutdown: impl Future<Output = ()> + Send + 'static,
@@ -152,28 +198,30 @@ pub async fn run(
     let app = app(state.clone());
     let addr = listener.local_addr()?;
     tracing::info!(%addr, "serving");
+    let grace = state.config.limits.shutdown_grace();
+    let began = Arc::new(std::sync::OnceLock::new());
     let on_shutdown = {
-        let state = state.clone();
+        let (state, began) = (state.clone(), began.clone());
         async move {
             shutdown.await;
+            let _ = began.set(tokio::time::Instant::now());
             tx.send_replace(true);
             state.sessions.close_all();
         }
     };
-    axum::serve(listener, app)
-        .with_graceful_shutdown(on_shutdown)
-        .await?;
-    // Jobs see the flag before their next frame; give the one in flight time to land.
-    for _ in 0..100 {
-        if !state
-            .jobs
-            .list()
-            .iter()
-            .any(|j| j.state == jobs::JobState::Running)
-        {
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    tokio::spawn(expiry::sweep(state.clone()));
+    listen::serve(listener, app, &state.config.limits, on_shutdown, grace).await;
+    // Jobs see the flag before their next frame; give the one in flight the rest of the
+    // grace period to land.
+    let deadline = *began.get_or_init(tokio::time::Instant::now) + grace;
+    while state
+        .jobs
+        .list()
+        .iter()
+        .any(|j| j.state == jobs::JobState::Running)
+        && tokio::time::Instant::now() < deadline
+    {
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
     }
     tracing::info!("stopped");
     Ok(())

@@ -1,12 +1,15 @@
 //! What a session's frame is turned into: particle records (JSON or little-endian binary)
-//! and `.glb` meshes, each computed on the compute pool and cached per frame.
+//! and `.glb` meshes, each computed on the compute pool; meshes are bounded in bytes and
+//! cached in the server's output cache.
 
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use super::AppState;
 use super::cache::Snapshot;
 use super::compute::Compute;
+use super::config::Limit;
 use super::error::ApiError;
 use super::render::from_pipeline;
 use super::sessions::{Session, lock};
@@ -66,26 +69,80 @@ impl MeshQuery {
     }
 }
 
-/// The current frame's mesh as `.glb` bytes: (frame, bytes). Cached per frame and
-/// parameters; computed on the compute pool.
+/// `.glb` bytes per surface cell face (square of `cell_size`) for the estimate of
+/// [`mesh_bytes_estimate`]: ≈2 triangles per surface cell at ≈24 bytes each (a share of
+/// the 28-byte vertices and three 4-byte indices), with a margin (measured: docs/service.md).
+pub const GLB_BYTES_PER_CELL_FACE: f64 = 60.0;
+
+/// An estimate of the `.glb` size of a mesh of `positions` at `p`, bytes, made before
+/// computing it: the surface of the particles' bounding box (grown by the kernel radius)
+/// in cells of `p.cell_size`, times [`GLB_BYTES_PER_CELL_FACE`], times a roughness of
+/// `(2 spacing / kernel_radius)²` when the kernel is narrower than the default (each
+/// particle then shows as its own bump). Milliseconds at 200k particles, so a request past
+/// `max_output_bytes` costs next to nothing to refuse.
+pub fn mesh_bytes_estimate(positions: &[glam::Vec3], p: &SurfaceParams) -> u64 {
+    if positions.is_empty() {
+        return 0;
+    }
+    let (lo, hi) = positions.iter().fold(
+        (glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY),
+        |(lo, hi), &x| (lo.min(x), hi.max(x)),
+    );
+    let size = (hi - lo).as_dvec3() + glam::DVec3::splat(2.0 * p.kernel_radius as f64);
+    let area = 2.0 * (size.x * size.y + size.y * size.z + size.z * size.x);
+    let c = p.cell_size as f64;
+    let rough = (2.0 * p.particle_spacing as f64 / p.kernel_radius as f64)
+        .powi(2)
+        .max(1.0);
+    (area / (c * c) * GLB_BYTES_PER_CELL_FACE * rough) as u64
+}
+
+/// Refuses an output of `bytes` (estimated, or made) past `max`, naming `field`.
+pub fn check_output_bytes(bytes: u64, max: u64, field: &str, what: &str) -> Result<(), ApiError> {
+    if bytes <= max {
+        return Ok(());
+    }
+    let mb = |b: u64| b as f64 / 1e6;
+    Err(ApiError::limit(
+        Limit::MaxOutputBytes,
+        Some(bytes),
+        max,
+        format!(
+            "{field}: {what} of ≈{:.1} MB is more than the limit of {:.1} MB; ask for less \
+             detail",
+            mb(bytes),
+            mb(max)
+        ),
+    )
+    .on_field(field))
+}
+
+/// The current frame's mesh as `.glb` bytes: (frame, bytes). Cached server-wide per
+/// session, frame and parameters; computed on the compute pool. A mesh whose estimated or
+/// actual size is past `max_output_bytes` is refused, naming `cell_size`.
 pub async fn mesh_glb(
+    state: &AppState,
     session: &Arc<Session>,
-    compute: &Compute,
     q: &MeshQuery,
 ) -> Result<(u64, Arc<Vec<u8>>), ApiError> {
     let params = q.params(session.status().particle_spacing)?;
     let key = q.key(&params);
     let frame = *session.frames.borrow();
-    if let Some(hit) = lock(&session.cache).output(frame, &key) {
+    let cache = state.outputs.clone();
+    if let Some(hit) = cache.get(&session.id, frame, &key) {
         return Ok((frame, hit));
     }
+    let max = state.config.limits.max_output_bytes;
     let (s, speed) = (session.clone(), q.speed.unwrap_or(true));
-    compute
+    state
+        .compute
         .run(move || {
             let snap = s.snapshot_blocking();
-            if let Some(hit) = lock(&s.cache).output(snap.frame, &key) {
+            if let Some(hit) = cache.get(&s.id, snap.frame, &key) {
                 return Ok((snap.frame, hit));
             }
+            let estimate = mesh_bytes_estimate(&snap.particles.position, &params);
+            check_output_bytes(estimate, max, "cell_size", "an estimated mesh")?;
             let input = FrameInput::new(&snap.particles, &s.scene, &s.fluid, snap.time);
             let spec = FrameSpec {
                 surface: params,
@@ -99,8 +156,9 @@ pub async fn mesh_glb(
             let glb = drawn
                 .glb
                 .ok_or_else(|| ApiError::Internal("the pipeline made no .glb".into()))?;
+            check_output_bytes(glb.len() as u64, max, "cell_size", "a mesh")?;
             let glb = Arc::new(glb);
-            lock(&s.cache).put_output(snap.frame, key, glb.clone());
+            cache.put(&s.id, snap.frame, &key, glb.clone());
             Ok((snap.frame, glb))
         })
         .await

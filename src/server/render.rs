@@ -7,10 +7,11 @@ use std::sync::{Arc, Mutex, TryLockError};
 
 use serde::Deserialize;
 
-use super::compute::Compute;
+use super::AppState;
 use super::config::Limit;
 use super::error::ApiError;
-use super::sessions::{Session, lock};
+use super::outputs::check_output_bytes;
+use super::sessions::Session;
 use toonwater_engine::pipeline::{
     CameraSpec, FrameInput, FrameOutputs, FrameRenderer, FrameSpec, Outputs, PipelineError,
 };
@@ -155,21 +156,32 @@ pub fn draw_with(
     drawn.map_err(from_pipeline)
 }
 
-/// The current frame of `session` as a PNG: (frame, bytes), cached per frame and params.
+/// Bytes of the image buffer behind a frame: 4 per pixel (RGBA), the most its PNG can
+/// hold before compression.
+pub fn frame_bytes_estimate(p: &FrameParams) -> u64 {
+    4 * p.width as u64 * p.height as u64
+}
+
+/// The current frame of `session` as a PNG: (frame, bytes), cached server-wide per session,
+/// frame and params. A frame past `max_output_bytes` is refused, naming `width`.
 pub async fn frame_png(
+    state: &AppState,
     session: &Arc<Session>,
-    compute: &Compute,
     p: FrameParams,
 ) -> Result<(u64, Arc<Vec<u8>>), ApiError> {
+    let max = state.config.limits.max_output_bytes;
+    check_output_bytes(frame_bytes_estimate(&p), max, "width", "a frame buffer")?;
     let frame = *session.frames.borrow();
-    if let Some(hit) = lock(&session.cache).output(frame, &p.key) {
+    let cache = state.outputs.clone();
+    if let Some(hit) = cache.get(&session.id, frame, &p.key) {
         return Ok((frame, hit));
     }
     let s = session.clone();
-    compute
+    state
+        .compute
         .run(move || {
             let snap = s.snapshot_blocking();
-            if let Some(hit) = lock(&s.cache).output(snap.frame, &p.key) {
+            if let Some(hit) = cache.get(&s.id, snap.frame, &p.key) {
                 return Ok((snap.frame, hit));
             }
             let input = FrameInput::new(&snap.particles, &s.scene, &s.fluid, snap.time);
@@ -183,7 +195,7 @@ pub async fn frame_png(
                 .png
                 .ok_or_else(|| ApiError::Internal("the pipeline made no PNG".into()))?;
             let png = Arc::new(png);
-            lock(&s.cache).put_output(snap.frame, p.key.clone(), png.clone());
+            cache.put(&s.id, snap.frame, &p.key, png.clone());
             Ok((snap.frame, png))
         })
         .await

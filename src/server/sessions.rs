@@ -106,22 +106,23 @@ impl Session {
             .map(|(status, _)| status)
     }
 
-    /// Advances up to `frames` frames, stopping early (with the frames done so far kept
-    /// and published) once `cancel` is set: a request that timed out must not keep a
-    /// compute slot busy. Returns the status and whether it stopped early. Blocking: call
-    /// it on the compute pool.
+    /// Advances up to `frames` frames, stopping early once `cancel` is set or the session
+    /// is deleted (or the server shuts down): the simulation checks between substeps, so
+    /// a stop lands within one substep, mid-frame if need be (the frame goes on where it
+    /// stopped at the next step, with the same result). A request that timed out must not
+    /// keep a compute slot busy. Returns the status and whether it stopped early.
+    /// Blocking: call it on the compute pool.
     pub fn step_cancellable(
         &self,
         frames: u64,
         cancel: &AtomicBool,
     ) -> Result<(SessionStatus, bool), ApiError> {
         let mut sim = lock(&self.sim);
+        let stop = || cancel.load(Ordering::Relaxed) || *self.closed.borrow();
         for _ in 0..frames {
-            if cancel.load(Ordering::Relaxed) {
-                return Ok((self.status(), true));
-            }
-            match sim.step_frame() {
-                Ok(report) => {
+            match sim.step_frame_or_stop(&stop) {
+                Ok(None) => return Ok((self.status(), true)),
+                Ok(Some(report)) => {
                     if self.watched() {
                         // Streams mesh this frame while the next one steps: hand them
                         // a copy now rather than have them wait for the lock.
@@ -209,6 +210,32 @@ impl Session {
     }
 }
 
+/// Refuses a step of `frames` frames whose worst case, `particles` × `max_substeps` ×
+/// `frames` particle-substeps, is past `max_step_work`.
+pub fn check_step_work(
+    limits: &ServerLimits,
+    particles: usize,
+    max_substeps: u32,
+    frames: u64,
+) -> Result<(), ApiError> {
+    let work = (particles as u64)
+        .saturating_mul(max_substeps as u64)
+        .saturating_mul(frames);
+    let max = limits.max_step_work;
+    if work <= max {
+        return Ok(());
+    }
+    Err(ApiError::limit(
+        Limit::MaxStepWork,
+        Some(work),
+        max,
+        format!(
+            "{particles} particles × solver.max_substeps {max_substeps} × {frames} frames = \
+             {work} particle-substeps at worst, more than the limit of {max}"
+        ),
+    ))
+}
+
 /// All live sessions.
 pub struct Sessions {
     map: Mutex<HashMap<String, Arc<Session>>>,
@@ -233,6 +260,8 @@ impl Sessions {
         let valid = validate(&scene, &self.limits.scene_limits())
             .map_err(|e| ApiError::from_scene(prefix, e))?;
         let max_particles = valid.max_particles;
+        check_step_work(&self.limits, max_particles, scene.solver.max_substeps, 1)
+            .map_err(|e| e.on_field(format!("{prefix}.solver.max_substeps")))?;
         // Check the limits before the (possibly large) allocation, again after it under the
         // lock so that concurrent creations cannot both pass.
         self.admit(max_particles)?;

@@ -6,12 +6,18 @@
 //! payload. A client gets the current frame at once, then one message whenever the session
 //! has moved `every` frames on from the last one sent. Frames are never queued: the stream
 //! waits on a `watch` of the session's latest frame, so a slow client skips frames and the
-//! server holds at most one message per client. The server ends a stream with a close frame:
-//! 1000 when the client asked, 1001 when the session is deleted or the server shuts down,
-//! 1011 when the output cannot be made.
+//! server holds at most one message per client. A client's close frame is echoed (RFC 6455
+//! 5.5.1); otherwise the server ends a stream with a close frame: 1001 when the session is
+//! deleted or the server shuts down, 1002/1007/1009 for a broken, non-UTF-8 or oversized
+//! frame, 1008 past the message budget of [`super::ws_guard`], 1011 when the output cannot
+//! be made, 1013 when the compute queue is full. A client that stops reading or goes
+//! silent is dropped without one.
 
 use std::sync::Arc;
 use std::time::Duration;
+
+use futures_util::SinkExt;
+use tokio::time::Instant;
 
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade, close_code};
 use axum::extract::{Path, State};
@@ -25,6 +31,7 @@ use super::extract::ApiQuery;
 use super::outputs::{MeshQuery, mesh_glb, particles_binary, snapshot};
 use super::render::{FrameParams, FrameQuery, frame_png};
 use super::sessions::Session;
+use super::ws_guard::{Budget, FLUSH_TIMEOUT, PING_AFTER, READ_TIMEOUT, close_for};
 
 /// Magic of every stream message.
 pub const MAGIC: &[u8; 4] = b"TWS1";
@@ -154,9 +161,11 @@ pub async fn upgrade(
 
 /// Why a stream ended.
 enum End {
+    /// The client sent a close frame: the WebSocket layer has queued the echo.
     Client,
-    GoingAway(&'static str),
-    Error(String),
+    /// The server closes with this code and reason.
+    Close(u16, String),
+    /// The connection is gone or not reading: nothing more can be sent.
     Gone,
 }
 
@@ -172,12 +181,23 @@ async fn serve(
     let mut closed = session.closed.subscribe();
     let mut shutdown = state.shutdown.clone();
     let mut last_sent: Option<u64> = None;
+    let mut budget = Budget::default();
+    let mut heard = Instant::now();
+    let mut pinged = false;
     let end = loop {
         let frame = *frames.borrow_and_update();
         if last_sent.is_none_or(|l| frame >= l + every) {
             let (sent_frame, message) = match make(&state, &session, kind, &params).await {
                 Ok(m) => m,
-                Err(e) => break End::Error(e.to_string()),
+                Err(e) => {
+                    // A saturated compute queue is "try again later", not a fault.
+                    let code = if e.status_code().0 == axum::http::StatusCode::SERVICE_UNAVAILABLE {
+                        close_code::AGAIN
+                    } else {
+                        close_code::ERROR
+                    };
+                    break End::Close(code, e.to_string());
+                }
             };
             // The output may be of a later frame than the one that woke us.
             last_sent = Some(sent_frame.max(frame));
@@ -189,26 +209,63 @@ async fn serve(
             }
             continue;
         }
+        let wake = heard + if pinged { READ_TIMEOUT } else { PING_AFTER };
         tokio::select! {
-            changed = frames.changed() => if changed.is_err() { break End::GoingAway("session deleted") },
-            _ = closed.changed() => break End::GoingAway("session deleted"),
-            _ = shutdown.changed() => break End::GoingAway("server shutting down"),
-            msg = socket.recv() => match msg {
-                Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break End::Client,
-                // Pings are answered by the WebSocket layer; other messages are ignored.
-                Some(Ok(_)) => {}
+            changed = frames.changed() => if changed.is_err() { break away("session deleted") },
+            _ = closed.changed() => break away("session deleted"),
+            _ = shutdown.changed() => break away("server shutting down"),
+            _ = tokio::time::sleep_until(wake) => {
+                if pinged {
+                    break End::Gone;
+                }
+                pinged = true;
+                if !flushed(socket.send(Message::Ping(Default::default()))).await {
+                    break End::Gone;
+                }
+            }
+            msg = socket.recv() => {
+                let msg = match msg {
+                    Some(Ok(m)) => m,
+                    Some(Err(e)) => match close_for(e) {
+                        Some((code, why)) => break End::Close(code, why),
+                        None => break End::Gone,
+                    },
+                    None => break End::Gone,
+                };
+                if let Message::Close(_) = msg {
+                    break End::Client;
+                }
+                (heard, pinged) = (Instant::now(), false);
+                if !budget.spend() {
+                    break End::Close(close_code::POLICY, "more messages than the stream's budget".into());
+                }
+                // The layer has queued the pong: it must reach the socket before the next
+                // read, or pongs pile up in the write buffer of a client that does not read.
+                if matches!(msg, Message::Ping(_)) && !flushed(socket.flush()).await {
+                    break End::Gone;
+                }
+                // Other messages are ignored.
             },
         }
         if *closed.borrow() {
-            break End::GoingAway("session deleted");
+            break away("session deleted");
         }
     };
     let (code, reason) = match end {
-        End::Client => (close_code::NORMAL, "bye".to_string()),
-        End::GoingAway(why) => (close_code::AWAY, why.to_string()),
-        End::Error(e) => (close_code::ERROR, e.chars().take(120).collect()),
+        End::Client => {
+            // Sends the echo of the client's close frame the layer has queued (RFC 6455
+            // 5.5.1), then the connection ends.
+            let _ = flushed(socket.flush()).await;
+            return;
+        }
+        End::Close(code, why) => (code, why),
         End::Gone => return,
     };
+    // A close reason is at most 123 bytes: cut on a character boundary.
+    let mut reason = reason;
+    while reason.len() > 120 {
+        reason.pop();
+    }
     let frame = CloseFrame {
         code,
         reason: reason.into(),
@@ -220,6 +277,15 @@ async fn serve(
     .await;
 }
 
+fn away(why: &str) -> End {
+    End::Close(close_code::AWAY, why.to_string())
+}
+
+/// Whether a send or flush finished within [`FLUSH_TIMEOUT`].
+async fn flushed(f: impl Future<Output = Result<(), axum::Error>>) -> bool {
+    matches!(tokio::time::timeout(FLUSH_TIMEOUT, f).await, Ok(Ok(())))
+}
+
 /// One message of the current frame: header and payload.
 async fn make(
     state: &AppState,
@@ -229,7 +295,7 @@ async fn make(
 ) -> Result<(u64, Vec<u8>), ApiError> {
     let (frame, time, payload) = match kind {
         StreamKind::Mesh => {
-            let (frame, glb) = mesh_glb(session, &state.compute, mesh).await?;
+            let (frame, glb) = mesh_glb(state, session, mesh).await?;
             state.metrics.meshes.inc();
             let time = frame as f64 * session.status().frame_dt as f64;
             (frame, time, glb.as_ref().clone())
@@ -241,7 +307,7 @@ async fn make(
             (snap.frame, snap.time, bytes)
         }
         StreamKind::Frame => {
-            let (frame, png) = frame_png(session, &state.compute, frame_params.clone()).await?;
+            let (frame, png) = frame_png(state, session, frame_params.clone()).await?;
             let time = frame as f64 * session.status().frame_dt as f64;
             (frame, time, png.as_ref().clone())
         }

@@ -96,10 +96,12 @@ pub async fn file(
     req: Request,
 ) -> Result<Response, ApiError> {
     let path = state.jobs.get(&id)?.file(&name)?;
-    let mime = if name.ends_with(".png") {
-        "image/png"
-    } else {
-        "model/gltf-binary"
+    let mime = match name.rsplit_once('.').map(|(_, ext)| ext) {
+        Some("png") => "image/png",
+        Some("glb") => "model/gltf-binary",
+        Some("tar") => "application/x-tar",
+        Some("json") => "application/json",
+        _ => "application/octet-stream",
     };
     serve(path, mime, req).await
 }

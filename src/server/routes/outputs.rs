@@ -87,7 +87,7 @@ pub async fn mesh(
     ApiQuery(q): ApiQuery<MeshQuery>,
 ) -> Result<Response, ApiError> {
     let session = state.sessions.get(&id)?;
-    let (frame, glb) = mesh_glb(&session, &state.compute, &q).await?;
+    let (frame, glb) = mesh_glb(&state, &session, &q).await?;
     state.metrics.meshes.inc();
     Ok((
         [
@@ -110,7 +110,7 @@ pub async fn frame(
 ) -> Result<Response, ApiError> {
     let session = state.sessions.get(&id)?;
     let params = q.check(state.config.limits.max_image_pixels)?;
-    let (frame, png) = frame_png(&session, &state.compute, params).await?;
+    let (frame, png) = frame_png(&state, &session, params).await?;
     Ok((
         [
             (header::CONTENT_TYPE, HeaderValue::from_static("image/png")),

@@ -16,7 +16,7 @@ use crate::server::config::Limit;
 use crate::server::error::ApiError;
 use crate::server::extract::{ApiJson, parse_json};
 use crate::server::scene_input::resolve_scene;
-use crate::server::sessions::{RunMode, Session, SessionStatus};
+use crate::server::sessions::{RunMode, Session, SessionStatus, check_step_work};
 
 /// Body of `POST /v1/sessions`: exactly one of `preset` and `scene`.
 #[derive(Debug, Deserialize)]
@@ -75,6 +75,7 @@ pub async fn remove(
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     state.sessions.remove(&id)?;
+    state.outputs.forget(&id);
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -116,6 +117,13 @@ pub async fn step(
             format!("frames: {frames} is more than the limit of {max} per step"),
         ));
     }
+    check_step_work(
+        &state.config.limits,
+        session.status().max_particles,
+        session.scene.solver.max_substeps,
+        frames,
+    )
+    .map_err(|e| e.on_field("frames"))?;
     if session.running().is_some() {
         return Err(ApiError::Conflict(
             "the session is running; pause it before stepping".into(),
@@ -138,7 +146,14 @@ pub async fn step(
         .frames_stepped
         .add(session.status().frame.saturating_sub(before));
     drop(cancel);
+    state.outputs.advance(&session.id, session.status().frame);
     let (status, stopped) = result?;
+    if stopped && *session.closed.borrow() {
+        return Err(ApiError::NotFound(format!(
+            "session `{id}` was deleted during the step, at frame {}",
+            status.frame
+        )));
+    }
     if stopped {
         // Only a request that already timed out sets the flag: its client is gone, and
         // this answer is for the log.
@@ -156,7 +171,7 @@ pub async fn step(
 }
 
 /// Set when dropped: the request timeout layer drops a handler's future, and the step it
-/// started sees the flag between frames and stops.
+/// started sees the flag before its next substep and stops.
 #[derive(Default)]
 struct CancelOnDrop(Arc<AtomicBool>);
 
@@ -229,7 +244,10 @@ async fn run_loop(state: AppState, session: Arc<Session>, generation: u64) {
             .run_as(priority, move || s.step_blocking(1))
             .await
         {
-            Ok(_) => state.metrics.frames_stepped.add(1),
+            Ok(status) => {
+                state.metrics.frames_stepped.add(1);
+                state.outputs.advance(&session.id, status.frame);
+            }
             Err(e) => {
                 tracing::warn!(session = %session.id, error = %e.detail(), "run stopped");
                 session.pause();
