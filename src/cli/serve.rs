@@ -25,7 +25,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // Before binding: a server that may not serve this address never listens on it.
     server::access::Access::new(&args.config.access, &args.config.quotas, addr)
         .map_err(anyhow::Error::msg)?;
-    runtime.block_on(async move {
+    let result = runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(addr)
             .await
             .with_context(|| format!("cannot listen on --addr {addr}"))?;
@@ -36,5 +36,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         server::run(listener, server::shutdown::signal(), args.config)
             .await
             .context("the server stopped")
-    })
+    });
+    // The grace period is over: a step, mesh or job frame still computing on a blocking
+    // thread is abandoned (the process exits under it) instead of being waited for.
+    runtime.shutdown_timeout(std::time::Duration::from_millis(100));
+    result
 }

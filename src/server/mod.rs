@@ -7,12 +7,15 @@
 //! - `error`: [`ApiError`], the one error type, and its JSON shape; `request_id`: the id
 //!   every response carries and every server error is logged under.
 //! - `extract`: JSON and query extractors whose rejections use that shape.
-//! - `sessions`: the session store; `cache`: per-frame derived outputs;
+//! - `sessions`: the session store; `cache`: snapshots and the server-wide output cache;
 //!   `outputs`: particles and meshes; `render`: frames.
-//! - `compute`: the bounded pool all CPU work runs on.
-//! - `routes`: the route table and the handlers; `stream`: the WebSocket stream.
+//! - `compute`: the bounded pool all CPU work runs on; `listen`: the accept loop, with
+//!   the connection cap and header timeouts.
+//! - `routes`: the route table and the handlers; `stream`: the WebSocket stream;
+//!   `ws_guard`: what a stream's client may send.
 //! - `jobs`: render jobs in the data directory; `durable`: fsynced atomic writes;
-//!   `retention`: how long finished jobs stay; `metrics`: `/metrics`;
+//!   `retention`: how long finished jobs stay; `metrics`: `/metrics`; `expiry`: idle
+//!   sessions;
 //!   `shutdown`: SIGINT/SIGTERM.
 //! - Security (docs/service.md, "Security"): `access` (the flags and the refusal to serve
 //!   off loopback without tokens), `auth` (bearer tokens, the middleware), `owner` (who a
@@ -21,16 +24,18 @@
 
 pub mod access;
 pub mod auth;
-mod cache;
+pub mod cache;
 pub mod compute;
 pub mod config;
 mod cors;
 pub mod durable;
 pub mod error;
+pub mod expiry;
 pub mod extract;
 pub mod host;
 pub mod ids;
 pub mod jobs;
+pub mod listen;
 pub mod metrics;
 pub mod outputs;
 pub mod owner;
@@ -43,6 +48,7 @@ mod scene_input;
 pub mod sessions;
 pub mod shutdown;
 pub mod stream;
+pub mod ws_guard;
 
 use std::future::Future;
 use std::sync::Arc;
@@ -53,6 +59,7 @@ use axum::http::StatusCode;
 use tokio::net::TcpListener;
 use tokio::sync::{Semaphore, watch};
 use tower_http::compression::CompressionLayer;
+use tower_http::compression::predicate::{DefaultPredicate, Predicate};
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
@@ -61,6 +68,7 @@ use tracing::Level;
 pub use config::{Config, ServerLimits};
 pub use error::ApiError;
 
+use cache::OutputCache;
 use compute::Compute;
 use jobs::Jobs;
 use metrics::Metrics;
@@ -78,8 +86,12 @@ pub struct Inner {
     pub jobs: Arc<Jobs>,
     /// The CPU pool.
     pub compute: Compute,
+    /// Encoded meshes and frames of every session, under `max_cache_bytes`.
+    pub outputs: Arc<OutputCache>,
     /// Counters for `/metrics`.
     pub metrics: Metrics,
+    /// When each session was last named by a request, for idle expiry.
+    pub last_seen: expiry::LastSeen,
     /// One permit per open stream.
     pub streams: Arc<Semaphore>,
     /// Becomes true when the server shuts down.
@@ -100,9 +112,14 @@ pub fn state(config: Config, shutdown: watch::Receiver<bool>) -> std::io::Result
     let state = Arc::new(Inner {
         access,
         sessions: Sessions::new(config.limits.clone(), config.quotas.clone()),
-        compute: Compute::new(config.limits.compute_slots()),
+        compute: Compute::bounded(
+            config.limits.compute_slots(),
+            config.limits.max_compute_queue,
+        ),
+        outputs: Arc::new(OutputCache::new(config.limits.max_cache_bytes)),
         streams: Arc::new(Semaphore::new(config.limits.max_streams)),
         metrics: Metrics::default(),
+        last_seen: expiry::LastSeen::default(),
         jobs,
         shutdown,
         config,
@@ -122,7 +139,10 @@ pub fn app(state: AppState) -> Router {
     }
     router
         .fallback(|| async { ApiError::NotFound("no such route".into()) })
-        .layer(CompressionLayer::new())
+        .layer(
+            CompressionLayer::new()
+                .compress_when(DefaultPredicate::new().and(SizeAtMost(limits.max_compress_bytes))),
+        )
         .layer(DefaultBodyLimit::max(limits.max_body_bytes))
         .layer(RequestBodyLimitLayer::new(limits.max_body_bytes))
         .layer(TimeoutLayer::with_status_code(
@@ -140,6 +160,10 @@ pub fn app(state: AppState) -> Router {
             auth::middleware,
         ))
         .layer(axum::middleware::from_fn_with_state(state.clone(), count))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            expiry::middleware,
+        ))
         // Outside authentication: preflights carry no token.
         .layer(tower::util::option_layer(cors))
         // One INFO line per request: its method, path, status and latency.
@@ -169,10 +193,32 @@ async fn count(
     res
 }
 
-/// Serves on `listener` until `shutdown` resolves, then stops every session loop, closes
-/// every stream with a close frame, lets requests in flight finish and marks running jobs
-/// interrupted. `config.addr` is ignored: the listener decides (and off loopback, the
-/// server refuses to start without tokens).
+/// Compresses only responses whose size is known and at most this many bytes: gzip of a
+/// large mesh would hold an async thread for seconds and stall every other request.
+#[derive(Clone, Copy, Debug)]
+pub struct SizeAtMost(pub u64);
+
+impl Predicate for SizeAtMost {
+    fn should_compress<B>(&self, response: &axum::http::Response<B>) -> bool
+    where
+        B: http_body::Body,
+    {
+        let header = response
+            .headers()
+            .get(axum::http::header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok()?.parse::<u64>().ok());
+        header
+            .or(response.body().size_hint().exact())
+            .is_some_and(|n| n <= self.0)
+    }
+}
+
+/// Serves on `listener` until `shutdown` resolves, then stops every session loop and step
+/// (they stop between substeps), closes every stream with a close frame, and gives
+/// requests in flight and running jobs `shutdown_grace_s` to finish before it returns
+/// (jobs still running are then marked interrupted when the server next starts).
+/// `config.addr` is ignored: the listener decides (and off loopback, the server refuses
+/// to start without tokens).
 pub async fn run(
     listener: TcpListener,
     shutdown: impl Future<Output = ()> + Send + 'static,
@@ -185,23 +231,24 @@ pub async fn run(
     let app = app(state.clone());
     tokio::spawn(retention::periodically(state.clone()));
     tracing::info!(%addr, "serving");
+    let grace = state.config.limits.shutdown_grace();
+    let began = Arc::new(std::sync::OnceLock::new());
     let on_shutdown = {
-        let state = state.clone();
+        let (state, began) = (state.clone(), began.clone());
         async move {
             shutdown.await;
+            let _ = began.set(tokio::time::Instant::now());
             tx.send_replace(true);
             state.sessions.close_all();
         }
     };
-    axum::serve(listener, app)
-        .with_graceful_shutdown(on_shutdown)
-        .await?;
-    // Jobs see the flag before their next frame; give the one in flight time to land.
-    for _ in 0..100 {
-        if !state.jobs.any_running() {
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    tokio::spawn(expiry::sweep(state.clone()));
+    listen::serve(listener, app, &state.config.limits, on_shutdown, grace).await;
+    // Jobs see the flag before their next frame; give the one in flight the rest of the
+    // grace period to land.
+    let deadline = *began.get_or_init(tokio::time::Instant::now) + grace;
+    while state.jobs.any_running() && tokio::time::Instant::now() < deadline {
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
     }
     tracing::info!("stopped");
     Ok(())
