@@ -685,7 +685,9 @@ components:
             mean_neighbours: { type: number }
             escaped: { type: integer }
             kinetic_energy: { type: number, description: J }
-        failure: { type: [string, "null"], description: Why the simulation stopped, if it blew up. }
+            potential_energy: { type: number, description: "J, gravitational, from domain.min" }
+            internal_energy: { type: number, description: "J, elastic energy of muller2003's state equation (0 for dfsph)" }
+        failure: { type: [string, "null"], description: "Why the simulation stopped, if it blew up or went unstable (the same message as the stream's failure message and a job's error)." }
         heap_bytes: { type: integer, description: Heap bytes of the simulation state. }
         created_unix_s: { type: integer }
     Particles:

@@ -53,12 +53,16 @@ pub const COLUMN_WIDTH: f64 = 0.1;
 pub const VALIDATION_VISCOSITY: f32 = 0.05;
 
 /// The dam-break preset with a solver and a quality preset applied, frames of 5 ms (so
-/// the front is sampled every ΔT = 0.07).
+/// the front is sampled every ΔT = 0.07), with the default artificial viscosity rather
+/// than the preset's pinned 0.
 pub fn dam_break_scene(method: SolverMethod, quality: Quality) -> Scene {
     let mut s = preset("dam_break").expect("dam_break preset exists");
     s.fluid.particle_spacing = None;
     s.fluid.kernel_ratio = None;
     s.fluid.viscosity = VALIDATION_VISCOSITY;
+    // At the low validation viscosity the paper's solver (α = 0) gains energy until it
+    // stops `unstable` at `draft` (docs/validation.md).
+    s.fluid.artificial_viscosity = None;
     s.quality = Some(quality);
     s.solver.method = method;
     s.solver.frame_dt = 0.005;

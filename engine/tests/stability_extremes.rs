@@ -389,3 +389,186 @@ fn kernel_ratio_past_either_end_is_refused_naming_it() {
         );
     }
 }
+
+/// The sloshing tank of issue 18: 0.4 × 0.05 m with 0.1 m of water and a 1.5 cm step of
+/// extra water over its left half, 5 mm spacing (17,200 particles).
+fn slosh(method: &str, viscosity: f32, stiffness: f32, ratio: f32) -> Scene {
+    serde_json::from_value(json!({
+        "domain": { "min": [0, 0, 0], "max": [0.4, 0.05, 0.2] },
+        "fluid": { "rest_density": 1000.0, "particle_spacing": 0.005, "kernel_ratio": ratio,
+                   "viscosity": viscosity, "stiffness": stiffness, "clamp_pressure": true },
+        "solver": { "method": method, "frame_dt": 0.01 },
+        "blocks": [{ "min": [0, 0, 0], "max": [0.4, 0.05, 0.1] },
+                   { "min": [0, 0, 0.1], "max": [0.2, 0.05, 0.115] }]
+    }))
+    .expect("test scene parses")
+}
+
+/// The `dam_break` preset's tank and column (1 cm spacing, 3,000 particles) with the
+/// stabilising terms at their defaults rather than the preset's pinned zeros.
+fn dam(method: &str, viscosity: f32, stiffness: f32, ratio: f32) -> Scene {
+    serde_json::from_value(json!({
+        "domain": { "min": [0, 0, 0], "max": [1.0, 0.15, 0.4] },
+        "fluid": { "particle_spacing": 0.01, "kernel_ratio": ratio, "viscosity": viscosity,
+                   "stiffness": stiffness, "clamp_pressure": true },
+        "solver": { "method": method, "frame_dt": 0.01 },
+        "blocks": [{ "min": [0, 0, 0], "max": [0.1, 0.15, 0.2] }]
+    }))
+    .expect("test scene parses")
+}
+
+/// Simulated time each grid cell runs, seconds: half a period of the tank's first
+/// sloshing mode (0.88 s) and the dam break's front past the tank's middle.
+const GRID_TIME: f64 = 0.5;
+
+/// How long a cell may stay out of the physical regime before it must have stopped with
+/// `unstable`, seconds.
+const GRACE: f64 = 0.1;
+
+/// Runs one cell: each frame is physical when the fastest particle is below 2√(2 g H)
+/// (H the domain's height), the mean compression is below the simulation's bound and
+/// the energy has not risen by more than the documented tolerance (N m g s + λ (KE + U)
+/// at its lowest point) over its lowest value. Returns the cell's outcome for the table;
+/// panics when it stays unphysical for more than [`GRACE`] without stopping, or stops for
+/// a reason other than `unstable`.
+fn grid_cell(scene: &Scene) -> String {
+    let mut sim = Simulation::from_scene(scene, &Limits::default()).expect("scene is valid");
+    let g = 9.8f64;
+    let height = (scene.domain.max[2] - scene.domain.min[2]) as f64;
+    let speed_bound = 2.0 * (2.0 * g * height).sqrt();
+    let (m, s) = (sim.fluid().mass as f64, sim.fluid().spacing as f64);
+    let cfl = scene.solver.cfl as f64;
+    let frames = (GRID_TIME / scene.solver.frame_dt as f64).round() as usize;
+    let (mut lowest, mut tolerance) = (f64::INFINITY, 0.0);
+    let (mut left_at, mut why) = (None::<f64>, String::new());
+    let (mut vmax, mut cmax) = (0.0f32, 0.0f32);
+    for frame in 1..=frames {
+        let result = sim.step_frame();
+        let h = *sim.health();
+        let t = frame as f64 * scene.solver.frame_dt as f64;
+        assert_eq!(h.escaped, 0, "frame {frame}: escapes");
+        vmax = vmax.max(h.max_speed);
+        cmax = cmax.max(h.mean_density_deviation);
+        let energy = h.total_energy();
+        let physical = if h.max_speed as f64 >= speed_bound {
+            Some(format!("speed {:.2} m/s", h.max_speed))
+        } else if h.mean_density_deviation >= sim.compression_bound() {
+            Some(format!(
+                "compression {:.2}%",
+                100.0 * h.mean_density_deviation
+            ))
+        } else if frame > 1 && energy > lowest + tolerance {
+            Some(format!("energy +{:.3} J", energy - lowest))
+        } else {
+            None
+        };
+        if frame == 1 || energy < lowest {
+            lowest = energy;
+            tolerance =
+                h.particles as f64 * m * g * s + cfl * (h.kinetic_energy + h.internal_energy);
+        }
+        if let Some(w) = physical
+            && left_at.is_none()
+        {
+            left_at = Some(t);
+            why = w;
+        }
+        match result {
+            Ok(_) => {}
+            Err(e) => {
+                let text = e.to_string();
+                assert!(text.starts_with("unstable"), "{text}");
+                let cause = text.split(": ").nth(1).unwrap_or("");
+                let cause = cause.split([',', ';']).next().unwrap_or(cause);
+                return match left_at {
+                    Some(l) => format!(
+                        "unstable at {t:.2} s ({cause}); left the regime at {l:.2} s ({why})"
+                    ),
+                    None => format!("unstable at {t:.2} s ({cause}), still physical"),
+                };
+            }
+        }
+        if let Some(l) = left_at {
+            assert!(
+                t < l + GRACE + 1e-9,
+                "left the regime at {l:.2} s ({why}) and still running at {t:.2} s"
+            );
+        }
+    }
+    format!(
+        "physical: max speed {vmax:.2} m/s, max mean compression {:.2}%",
+        100.0 * cmax
+    )
+}
+
+/// The grid of issue 18: each solver × viscosity × stiffness (muller2003; dfsph ignores
+/// k) × kernel ratio, on the sloshing tank and the dam break. Every cell runs physically
+/// or stops with `unstable` within [`GRACE`] of leaving the physical regime. Prints a
+/// markdown table of the outcomes (docs/validation.md holds the last one).
+#[test]
+#[ignore = "96 cells of up to 0.5 s on 17,200 and 3,000 particles (about 30 min on 2 cores); CI runs it by name in release"]
+fn low_viscosity_grid_runs_physically_or_stops_unstable() {
+    type Make = fn(&str, f32, f32, f32) -> Scene;
+    let scenes: [(&str, Make); 2] = [("slosh", slosh), ("dam break", dam)];
+    println!("| scene | solver | μ (Pa·s) | k (m²/s²) | h/s | outcome |");
+    println!("|---|---|---|---|---|---|");
+    for (name, make) in scenes {
+        for method in ["muller2003", "dfsph"] {
+            let stiffness: &[f32] = if method == "muller2003" {
+                &[3.0, 20.0, 200.0]
+            } else {
+                &[200.0]
+            };
+            for &mu in &[0.0, 1e-3, 1e-2, 0.1, 1.0, 3.5] {
+                for &k in stiffness {
+                    for ratio in [1.7, 2.0] {
+                        let outcome = grid_cell(&make(method, mu, k, ratio));
+                        let k = if method == "dfsph" {
+                            "–".to_string()
+                        } else {
+                            format!("{k}")
+                        };
+                        println!("| {name} | {method} | {mu} | {k} | {ratio} | {outcome} |");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The issue's scene as the paper's exact solver (no artificial viscosity, no density
+/// diffusion) at 1 cm spacing: its energy rises within a tenth of a second and it stops with
+/// `unstable` naming the cause and the knobs, long before speeds of metres per second.
+#[test]
+fn the_paper_solver_at_water_viscosity_stops_unstable_naming_the_knobs() {
+    let mut scene = slosh("muller2003", 1e-3, 200.0, 2.0);
+    scene.fluid.particle_spacing = Some(0.01);
+    scene.fluid.artificial_viscosity = Some(0.0);
+    scene.fluid.density_diffusion = Some(0.0);
+    let mut sim = Simulation::from_scene(&scene, &Limits::default()).unwrap();
+    let err = (0..30)
+        .find_map(|_| sim.step_frame().err())
+        .expect("the paper's solver blows up at water's viscosity");
+    let text = err.to_string();
+    assert!(text.contains("energy rose"), "{text}");
+    for knob in [
+        "artificial_viscosity",
+        "viscosity",
+        "max_substeps",
+        "particle_spacing",
+    ] {
+        assert!(text.contains(knob), "{knob} missing from: {text}");
+    }
+    assert!(sim.time() <= 0.15, "stopped at {} s", sim.time());
+    assert!(sim.health().max_speed < 4.0, "{:?}", sim.health());
+    assert_eq!(sim.step_frame().unwrap_err(), err, "it stays stopped");
+}
+
+/// The same scene with the stabilising terms at their defaults runs 0.3 s physically.
+#[test]
+fn the_issue_scene_with_default_stabilisation_sloshes_physically() {
+    let mut scene = slosh("muller2003", 1e-3, 200.0, 2.0);
+    scene.fluid.particle_spacing = Some(0.01);
+    let outcome = grid_cell(&scene);
+    assert!(outcome.starts_with("physical"), "{outcome}");
+}

@@ -75,8 +75,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         fluid.expected_neighbours()
     );
     println!(
-        "{:>6} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9}",
-        "frame", "time_s", "substeps", "vmax_m/s", "drho_mean", "drho_max", "neigh", "particles"
+        "{:>6} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9} {:>12}",
+        "frame",
+        "time_s",
+        "substeps",
+        "vmax_m/s",
+        "drho_mean",
+        "drho_max",
+        "neigh",
+        "particles",
+        "energy_J"
     );
     let (mut substeps, mut particle_steps, mut capped) = (0u64, 0u64, 0u64);
     let (mut blocked, mut compression, mut worst) = (0u64, 0.0f64, 0.0f32);
@@ -97,7 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if r.frame % args.every == 0 || r.frame == args.frames {
             let h = &r.health;
             println!(
-                "{:>6} {:>8.3} {:>8}{} {:>9.3} {:>8.3}% {:>8.2}% {:>7.1} {:>9}",
+                "{:>6} {:>8.3} {:>8}{} {:>9.3} {:>8.3}% {:>8.2}% {:>7.1} {:>9} {:>12.6}",
                 r.frame,
                 r.time,
                 r.substeps,
@@ -106,7 +114,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 100.0 * h.mean_density_deviation,
                 100.0 * h.max_density_deviation,
                 h.mean_neighbours,
-                h.particles
+                h.particles,
+                h.total_energy()
             );
         }
         if r.health.escaped > 0 {

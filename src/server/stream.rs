@@ -8,7 +8,10 @@
 //! waits on a `watch` of the session's latest frame, so a slow client skips frames and the
 //! server holds at most one message per client. The server ends a stream with a close frame:
 //! 1000 when the client asked, 1001 when the session is deleted or the server shuts down,
-//! 1011 when the output cannot be made.
+//! 1011 when the output cannot be made. When the simulation fails (e.g. `unstable`), the
+//! stream sends the last frame, then one text message `{"failure": MESSAGE}` with the same
+//! message as the session's status, then closes with 1011 (a close reason holds at most
+//! 123 bytes, too few for the message).
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -157,6 +160,8 @@ enum End {
     Client,
     GoingAway(&'static str),
     Error(String),
+    /// The simulation failed with this message.
+    Failed(String),
     Gone,
 }
 
@@ -189,6 +194,10 @@ async fn serve(
             }
             continue;
         }
+        // Checked once the latest frame is out, so a client sees the state that failed.
+        if let Some(failure) = session.status().failure {
+            break End::Failed(failure);
+        }
         tokio::select! {
             changed = frames.changed() => if changed.is_err() { break End::GoingAway("session deleted") },
             _ = closed.changed() => break End::GoingAway("session deleted"),
@@ -207,6 +216,14 @@ async fn serve(
         End::Client => (close_code::NORMAL, "bye".to_string()),
         End::GoingAway(why) => (close_code::AWAY, why.to_string()),
         End::Error(e) => (close_code::ERROR, e.chars().take(120).collect()),
+        End::Failed(failure) => {
+            let text = serde_json::json!({ "failure": failure }).to_string();
+            let sent = tokio::time::timeout(SEND_TIMEOUT, socket.send(Message::Text(text.into())));
+            if !matches!(sent.await, Ok(Ok(()))) {
+                return;
+            }
+            (close_code::ERROR, "the simulation failed".to_string())
+        }
         End::Gone => return,
     };
     let frame = CloseFrame {

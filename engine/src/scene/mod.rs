@@ -24,8 +24,8 @@ pub use presets::{
 };
 pub use quality::{QualitySettings, apply_quality};
 pub use schema::{
-    Block, Domain, Emitter, Fluid, FluidSphere, Motion, Obstacle, Quality, Scene, Solver,
-    SolverMethod,
+    Block, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Domain, Emitter, Fluid,
+    FluidSphere, Motion, Obstacle, Quality, Scene, Solver, SolverMethod,
 };
 pub use valid::{FluidParams, Limits, ValidScene};
 pub use validate::{

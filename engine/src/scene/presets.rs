@@ -102,7 +102,8 @@ pub fn scaled_dam_break(particles: usize) -> Scene {
     let json = serde_json::json!({
         "name": format!("scaled_dam_break_{particles}"),
         "domain": { "min": [0.0, 0.0, 0.0], "max": [2.0 * side, side, 2.0 * height] },
-        "fluid": { "particle_mass": 0.02, "kernel_radius": 0.0457, "viscosity": 3.5, "stiffness": 80.0 },
+        "fluid": { "particle_mass": 0.02, "kernel_radius": 0.0457, "viscosity": 3.5, "stiffness": 80.0,
+                   "artificial_viscosity": 0.0, "density_diffusion": 0.0 },
         "solver": { "method": "muller2003", "frame_dt": 0.01, "cfl": 0.4, "max_substeps": 64 },
         "blocks": [{ "min": [0.0, 0.0, 0.0], "max": [side, side, layers * spacing] }]
     });

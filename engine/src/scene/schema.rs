@@ -94,7 +94,27 @@ pub struct Fluid {
     /// into clumps (tensile instability); clamping removes that attraction.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub clamp_pressure: bool,
+    /// `muller2003`: Monaghan's artificial viscosity α, dimensionless in [0, 1], acting on
+    /// approaching pairs only (an added kinematic viscosity of about α c h / 20 with c = √k
+    /// and h the support radius). Absent: [`DEFAULT_ARTIFICIAL_VISCOSITY`]; 0 is the
+    /// paper's solver. `dfsph` ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub artificial_viscosity: Option<f32>,
+    /// `muller2003`: δ-SPH density diffusion coefficient δ, dimensionless in [0, 1],
+    /// applied as a filter of the density the state equation reads (see
+    /// docs/scenes.md). Absent: [`DEFAULT_DENSITY_DIFFUSION`]; 0 is the paper's solver.
+    /// `dfsph` ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density_diffusion: Option<f32>,
 }
+
+/// α a scene gets when it does not set `fluid.artificial_viscosity`, dimensionless.
+pub const DEFAULT_ARTIFICIAL_VISCOSITY: f32 = 0.1;
+
+/// δ a scene gets when it does not set `fluid.density_diffusion`, dimensionless: off, as
+/// on summed densities the filter did not stabilise and raised the peak compression
+/// (docs/scenes.md); 0.1 is the literature's value.
+pub const DEFAULT_DENSITY_DIFFUSION: f32 = 0.0;
 
 /// The pressure solver.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -285,6 +305,8 @@ impl Default for Fluid {
             stiffness: default_stiffness(),
             surface_tension: None,
             clamp_pressure: false,
+            artificial_viscosity: None,
+            density_diffusion: None,
         }
     }
 }

@@ -47,6 +47,10 @@ pub struct FluidParams {
     pub surface_tension: Option<f32>,
     /// Pressure is clamped at zero.
     pub clamp_pressure: bool,
+    /// `muller2003`: Monaghan's artificial viscosity α, dimensionless (0: off).
+    pub artificial_viscosity: f32,
+    /// `muller2003`: δ-SPH density diffusion δ, dimensionless (0: off).
+    pub density_diffusion: f32,
 }
 
 impl FluidParams {

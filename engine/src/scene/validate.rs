@@ -4,7 +4,10 @@
 use super::error::{Problem, SceneError};
 use super::lattice;
 use super::quality::apply_quality;
-use super::schema::{Emitter, Motion, Obstacle, Scene, SolverMethod};
+use super::schema::{
+    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Emitter, Motion, Obstacle, Scene,
+    SolverMethod,
+};
 use super::valid::{FluidParams, Limits, ValidScene};
 
 /// Fewest and most neighbours (within h, self included) a lattice particle may expect.
@@ -54,6 +57,25 @@ fn non_negative(field: &str, v: f32) -> Result<f32, SceneError> {
     } else {
         Err(SceneError::invalid(field, Problem::Negative { value: v }))
     }
+}
+
+/// A coefficient in [0, 1]: beyond 1 either stabilising term would dominate the physics it
+/// is meant to regularise.
+fn unit_interval(field: &str, v: f32) -> Result<f32, SceneError> {
+    let v = non_negative(field, v)?;
+    if v > 1.0 {
+        return Err(SceneError::invalid(
+            field,
+            Problem::OutOfRange {
+                value: v,
+                min: 0.0,
+                max: 1.0,
+                min_inclusive: true,
+                max_inclusive: true,
+            },
+        ));
+    }
+    Ok(v)
 }
 
 fn vec3(field: &str, v: [f32; 3]) -> Result<[f32; 3], SceneError> {
@@ -186,6 +208,15 @@ fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
             None => None,
         },
         clamp_pressure: f.clamp_pressure,
+        artificial_viscosity: unit_interval(
+            "fluid.artificial_viscosity",
+            f.artificial_viscosity
+                .unwrap_or(DEFAULT_ARTIFICIAL_VISCOSITY),
+        )?,
+        density_diffusion: unit_interval(
+            "fluid.density_diffusion",
+            f.density_diffusion.unwrap_or(DEFAULT_DENSITY_DIFFUSION),
+        )?,
     };
     let n = params.expected_neighbours();
     let (lo, hi) = NEIGHBOUR_RANGE;

@@ -3,12 +3,9 @@
 /// Why a simulation cannot go on.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
-    /// The state blew up: a non-finite value or a speed past the blow-up bound. The
-    /// particles are left as they were after the last good substep.
-    #[error(
-        "unstable at frame {frame}, t = {time:.5} s: {reason}; try a smaller solver.cfl, a \
-         larger solver.max_substeps or a lower fluid.stiffness"
-    )]
+    /// The state blew up or left the physical regime (see [`Instability`] for each cause
+    /// and its bound). The particles are left as they were when it was seen.
+    #[error("unstable at frame {frame}, t = {time:.5} s: {reason}; {}", reason.remedy())]
     Unstable {
         /// Frame being computed when it happened.
         frame: u64,
@@ -19,7 +16,7 @@ pub enum SimError {
     },
 }
 
-/// What a substep saw that made it stop.
+/// What a substep or frame saw that made it stop.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum Instability {
     /// A particle's acceleration or velocity is NaN or infinite.
@@ -38,4 +35,65 @@ pub enum Instability {
         /// The bound, m/s.
         bound: f32,
     },
+    /// The frame hit `solver.max_substeps` and its substeps are longer than the stability
+    /// limit by more than `factor` (1 / `solver.cfl`: past Courant number 1).
+    #[error(
+        "the substep cap forced {dt:.3e} s substeps, {:.1}x the stability limit \
+         {limit:.3e} s (more than the {factor:.1}x that reaches Courant number 1)",
+        dt / limit
+    )]
+    SubstepCap {
+        /// Substep length the cap forced, seconds.
+        dt: f32,
+        /// The stability limit (CFL, viscous and force limits), seconds.
+        limit: f32,
+        /// Largest dt / limit allowed, dimensionless.
+        factor: f32,
+    },
+    /// The mean compression is past what the scene's pressures can cause.
+    #[error("mean compression {mean:.2}% exceeds the bound {:.2}%", 100.0 * bound, mean = 100.0 * mean)]
+    Compression {
+        /// Mean compression max(0, ρ/ρ0 − 1), dimensionless.
+        mean: f32,
+        /// The bound, dimensionless.
+        bound: f32,
+    },
+    /// Kinetic + potential + internal energy rose with no emitter or moving obstacle
+    /// doing work.
+    #[error(
+        "energy rose to {energy:.4e} J from {reference:.4e} J, more than the {tolerance:.2e} J \
+         the discretisation can account for, with no emitter or moving obstacle doing work"
+    )]
+    EnergyRise {
+        /// Kinetic + potential + internal energy at the end of the frame, joules.
+        energy: f64,
+        /// The lowest energy since outside work last acted, joules.
+        reference: f64,
+        /// The rise allowed, joules.
+        tolerance: f64,
+    },
+}
+
+impl Instability {
+    /// The scene knobs that address this cause, as a sentence fragment.
+    pub fn remedy(&self) -> &'static str {
+        match self {
+            Self::NonFinite { .. } | Self::BlowUp { .. } => {
+                "try a smaller solver.cfl, a larger solver.max_substeps or a lower fluid.stiffness"
+            }
+            Self::SubstepCap { .. } => {
+                "try a larger solver.max_substeps, a lower fluid.stiffness, a lower \
+                 fluid.viscosity or a coarser fluid.particle_spacing"
+            }
+            Self::Compression { .. } => {
+                "try a higher fluid.stiffness, a higher fluid.viscosity or \
+                 fluid.artificial_viscosity, or a smaller solver.cfl"
+            }
+            Self::EnergyRise { .. } => {
+                "try fluid.artificial_viscosity (0.1, the default, or more), a higher \
+                 fluid.viscosity, a lower fluid.stiffness with a larger solver.max_substeps, \
+                 or a coarser fluid.particle_spacing"
+            }
+        }
+    }
 }

@@ -19,13 +19,15 @@
 //! - `kernels`: Müller's poly6, spiky and viscosity kernels (and the one poly6 the
 //!   surface uses too); `cubic`: the cubic spline of `dfsph` and `akinci2012`.
 //! - `emitter`: nozzles; `report`: health and per-frame reports; `phases`: where the
-//!   wall-clock time goes; `error`: why a simulation stops.
+//!   wall-clock time goes; `error`: why a simulation stops; `guard`: the frame-level
+//!   blow-up checks (substep cap, compression, energy) and their bounds.
 
 mod boundary;
 mod cubic;
 mod density;
 mod emitter;
 mod error;
+mod guard;
 pub(crate) mod kernels;
 mod neighbours;
 mod particles;

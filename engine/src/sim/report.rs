@@ -20,6 +20,20 @@ pub struct Health {
     pub escaped: usize,
     /// Kinetic energy Σ ½ m v², joules.
     pub kinetic_energy: f64,
+    /// Gravitational potential energy Σ m (−g)·(x − domain.min), joules.
+    pub potential_energy: f64,
+    /// `muller2003`: elastic energy of the state equation, Σ m k (ρ − ρ0)² / (2 ρ0²) over
+    /// the particles whose pressure acts (ρ > ρ0 only when clamped), joules; 0 for `dfsph`,
+    /// which is incompressible.
+    pub internal_energy: f64,
+}
+
+impl Health {
+    /// Kinetic plus potential plus internal energy, joules: with gravity the only outside
+    /// force it can only fall (viscosity, collisions and artificial viscosity dissipate).
+    pub fn total_energy(&self) -> f64 {
+        self.kinetic_energy + self.potential_energy + self.internal_energy
+    }
 }
 
 /// The outcome of one frame.

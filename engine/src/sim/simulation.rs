@@ -10,6 +10,7 @@ use super::boundary::Collisions;
 use super::density::density_pass;
 use super::emitter::EmitterState;
 use super::error::{Instability, SimError};
+use super::guard::Guard;
 use super::kernels::Kernels;
 use super::neighbours::{CHUNK, NeighbourLists};
 use super::particles::Particles;
@@ -17,7 +18,9 @@ use super::phases::{PhaseTimes, lap};
 use super::report::{FrameReport, Health};
 use super::solver::{Kick, Solver};
 use crate::neighbourhood::Grid;
-use crate::scene::{FluidParams, Limits, Scene, SceneError, ValidScene, fill, validate};
+use crate::scene::{
+    FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
+};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -42,6 +45,7 @@ pub struct Simulation {
     last_max_speed: f32,
     last_max_accel: f32,
     blowup_speed: f32,
+    guard: Guard,
     health: Health,
     failed: Option<SimError>,
     /// Wall-clock seconds per substep phase since the start.
@@ -91,7 +95,9 @@ impl Simulation {
         let fall_speed = (2.0 * gravity.length() * (max - min).length()).sqrt();
         let blowup_speed = 10.0
             * (initial_speed + jet_speed + obstacle_speed + fall_speed + fluid.stiffness.sqrt());
+        let guard = Guard::new(&valid, initial_speed);
         let mut sim = Self {
+            guard,
             grid: Grid::new(min, max, fluid.kernel_radius),
             lists: NeighbourLists::default(),
             perm: Vec::new(),
@@ -159,6 +165,13 @@ impl Simulation {
         &self.health
     }
 
+    /// The mean compression past which [`Simulation::step_frame`] stops with
+    /// [`Instability::Compression`], for the particles alive now, dimensionless (see
+    /// docs/scenes.md for its derivation).
+    pub fn compression_bound(&self) -> f32 {
+        self.guard.compression_bound(self.particles.len())
+    }
+
     /// The error that stopped the simulation, if it is stopped.
     pub fn failure(&self) -> Option<&SimError> {
         self.failed.as_ref()
@@ -194,7 +207,7 @@ impl Simulation {
             ("neighbour offsets", offsets),
             ("neighbour indices", self.lists.heap_bytes() - offsets),
             ("grid", self.grid.heap_bytes()),
-            ("dfsph", self.solver.heap_bytes()),
+            ("solver", self.solver.heap_bytes()),
         ]
     }
 
@@ -255,13 +268,26 @@ impl Simulation {
         loop {
             let remaining = t_end - t;
             let left = max_substeps - report.substeps;
-            let mut n = (remaining / self.dt_limit() as f64).ceil().max(1.0);
+            let limit = self.dt_limit();
+            let mut n = (remaining / limit as f64).ceil().max(1.0);
             if n > left as f64 {
                 n = left as f64;
                 report.capped = true;
             }
             let last = n <= 1.0;
             let dt = if last { remaining } else { remaining / n };
+            if report.capped && dt as f32 > limit * self.guard.cap_factor {
+                let e = self.unstable(
+                    t,
+                    Instability::SubstepCap {
+                        dt: dt as f32,
+                        limit,
+                        factor: self.guard.cap_factor,
+                    },
+                );
+                self.failed = Some(e.clone());
+                return Err(e);
+            }
             let kick = match self.substep(t, dt) {
                 Ok(kick) => kick,
                 Err(e) => {
@@ -279,11 +305,27 @@ impl Simulation {
                 break;
             }
         }
-        self.frame += 1;
         report.emitted = (self.particles.len() - before) as u32;
         report.blocked = std::mem::take(&mut self.blocked);
         self.health = self.measure_health();
         report.health = self.health;
+        let t0 = t_end - frame_dt;
+        let obstacle_moved = self
+            .collisions
+            .obstacles
+            .iter()
+            .filter_map(|o| o.motion())
+            .any(|m| (m.start as f64) < t_end && (m.stop as f64) > t0);
+        if let Err(reason) = self
+            .guard
+            .check(&self.health, report.emitted > 0 || obstacle_moved)
+        {
+            let e = self.unstable(t_end, reason);
+            self.failed = Some(e.clone());
+            self.frame += 1;
+            return Err(e);
+        }
+        self.frame += 1;
         Ok(report)
     }
 
@@ -445,25 +487,40 @@ impl Simulation {
 
     fn measure_health(&self) -> Health {
         let p = &self.particles;
-        let rho0 = self.valid.fluid.rest_density;
-        let mass = self.valid.fluid.mass as f64;
+        let f = &self.valid.fluid;
+        let rho0 = f.rest_density;
+        let mass = f.mass as f64;
+        let gravity = Vec3::from_array(self.valid.scene.gravity);
+        let origin = Vec3::from_array(self.valid.scene.domain.min);
+        // Elastic energy per unit mass k (ρ − ρ0)² / (2 ρ0²), the integral of p/ρ² dρ to
+        // second order; dfsph has no state equation.
+        let elastic = match self.valid.scene.solver.method {
+            SolverMethod::Muller2003 => f.stiffness as f64 / (2.0 * (rho0 as f64).powi(2)),
+            SolverMethod::Dfsph => 0.0,
+        };
+        let clamp = f.clamp_pressure;
         // Per-chunk partial sums added in chunk order: the same at any thread count.
-        let parts: Vec<(f64, f32, f32, f64, usize)> = (0..p.len().div_ceil(CHUNK))
+        let parts: Vec<(f64, f32, f32, [f64; 3], usize)> = (0..p.len().div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
                 let r = c * CHUNK..((c + 1) * CHUNK).min(p.len());
-                let (mut dev_sum, mut dev_max, mut v2max, mut ke, mut escaped) =
-                    (0.0f64, 0.0f32, 0.0f32, 0.0f64, 0);
+                let (mut dev_sum, mut dev_max, mut v2max, mut energy, mut escaped) =
+                    (0.0f64, 0.0f32, 0.0f32, [0.0f64; 3], 0);
                 for i in r {
                     let dev = (p.density[i] / rho0 - 1.0).max(0.0);
                     dev_sum += dev as f64;
                     dev_max = dev_max.max(dev);
                     let v2 = p.velocity[i].length_squared();
                     v2max = v2max.max(v2);
-                    ke += 0.5 * mass * v2 as f64;
+                    energy[0] += 0.5 * mass * v2 as f64;
+                    energy[1] -= mass * gravity.dot(p.position[i] - origin) as f64;
+                    let drho = (p.density[i] - rho0) as f64;
+                    if !clamp || drho > 0.0 {
+                        energy[2] += mass * elastic * drho * drho;
+                    }
                     escaped += self.collisions.is_escaped(p.position[i]) as usize;
                 }
-                (dev_sum, dev_max, v2max, ke, escaped)
+                (dev_sum, dev_max, v2max, energy, escaped)
             })
             .collect();
         let n = p.len().max(1) as f64;
@@ -472,11 +529,13 @@ impl Simulation {
             ..Default::default()
         };
         let mut dev_sum = 0.0;
-        for (ds, dm, v2, ke, esc) in parts {
+        for (ds, dm, v2, e, esc) in parts {
             dev_sum += ds;
             h.max_density_deviation = h.max_density_deviation.max(dm);
             h.max_speed = h.max_speed.max(v2);
-            h.kinetic_energy += ke;
+            h.kinetic_energy += e[0];
+            h.potential_energy += e[1];
+            h.internal_energy += e[2];
             h.escaped += esc;
         }
         h.max_speed = h.max_speed.sqrt();
@@ -489,7 +548,7 @@ impl Simulation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{SolverMethod, preset};
+    use crate::scene::preset;
 
     fn dam_break() -> Simulation {
         Simulation::from_scene(&preset("dam_break").unwrap(), &Limits::default()).unwrap()

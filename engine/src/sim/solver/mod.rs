@@ -129,7 +129,7 @@ impl Solver {
     /// Bytes of heap the solver's state holds.
     pub(crate) fn heap_bytes(&self) -> usize {
         match self {
-            Self::Muller2003(_) => 0,
+            Self::Muller2003(m) => m.heap_bytes(),
             Self::Dfsph(d) => d.heap_bytes(),
         }
     }

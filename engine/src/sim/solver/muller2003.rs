@@ -7,6 +7,21 @@
 //!   f = −σ ∇²c n/|n| where |n| exceeds a threshold;
 //! - gravity, added to a = f / ρ_i.
 //!
+//! Two stabilising terms of the weakly compressible literature, each off at 0 (the paper's
+//! solver, bit for bit):
+//! - Monaghan's artificial viscosity (Monaghan 1992): a_i += Σ m Π_ij ∇W_spiky with
+//!   Π_ij = −α c h_s μ_ij / ρ̄_ij, μ_ij = v_ij·x_ij / (r² + 0.01 h_s²), on approaching
+//!   pairs only (v_ij·x_ij < 0), c = √k and h_s = h/2 the smoothing length of kernels whose
+//!   support is 2 h_s, so α means what it means in the literature;
+//! - δ-SPH density diffusion (Molteni & Colagrossi 2009, Antuono et al. 2010) with the
+//!   hydrostatic correction of Fourtakas et al. 2019. The density here is a summation, not
+//!   integrated, so a diffusion *rate* would be forgotten by the next substep and vanish as
+//!   dt → 0. The operator is applied instead as a filter of the density the state equation
+//!   reads, over the fixed diffusion time h_s / c:
+//!   ρ̃_i = ρ_i + δ h_s² Σ_j 2 (ρ_j − ρ_i − ρ0 g·x_ji / c²) F_ij m / ρ_j with
+//!   F_ij = −x_ij·∇W_poly6 / r² ≥ 0. The subtracted hydrostatic part keeps a resting
+//!   column's pressure profile; the forces' 1/ρ and the reported health keep ρ.
+//!
 //! The pass writes the kicked velocity v + a dt into a separate buffer (neighbours still
 //! read the old velocities) and reports the largest acceleration for the next step's limit.
 
@@ -20,10 +35,13 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// The solver: its constants only, as the force pass keeps nothing between substeps.
+/// The solver: its constants and the filtered density buffer (rewritten every substep, so
+/// nothing is kept between substeps).
 #[derive(Clone, Debug)]
 pub(crate) struct Muller2003 {
     params: ForceParams,
+    /// The density the state equation reads when δ > 0, kg/m³; empty otherwise.
+    filtered: Vec<f32>,
 }
 
 impl Muller2003 {
@@ -42,8 +60,18 @@ impl Muller2003 {
             } else {
                 f32::NEG_INFINITY
             },
+            artificial_viscosity: fluid.artificial_viscosity,
+            density_diffusion: fluid.density_diffusion,
         };
-        Self { params }
+        Self {
+            params,
+            filtered: Vec::new(),
+        }
+    }
+
+    /// Bytes of heap the filtered density holds.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.filtered.capacity() * 4
     }
 
     /// The CFL limit λ h / (v_max + c), seconds, for the largest speed `speed` (m/s), with
@@ -56,7 +84,7 @@ impl Muller2003 {
     /// writes v + a dt into `kicked` (m/s) and adds the force pass's wall-clock seconds to
     /// `phases.pressure`.
     pub(crate) fn kick(
-        &self,
+        &mut self,
         p: &Particles,
         lists: &NeighbourLists,
         dt: f32,
@@ -64,11 +92,25 @@ impl Muller2003 {
         phases: &mut PhaseTimes,
     ) -> Kick {
         let clock = Instant::now();
+        let eos_density = if self.params.density_diffusion > 0.0 {
+            self.filtered.resize(p.len(), 0.0);
+            diffuse_density(
+                &self.params,
+                &p.position,
+                &p.density,
+                lists,
+                &mut self.filtered,
+            );
+            &self.filtered[..]
+        } else {
+            &p.density[..]
+        };
         let stats = force_pass(
             &self.params,
             &p.position,
             &p.velocity,
             &p.density,
+            eos_density,
             lists,
             dt,
             kicked,
@@ -103,6 +145,45 @@ struct ForceParams {
     surface_tension: Option<f32>,
     /// Lowest pressure, Pa: 0 when clamped, −∞ for the paper's state equation.
     pressure_floor: f32,
+    /// Monaghan's α, dimensionless (0: off).
+    artificial_viscosity: f32,
+    /// δ of the density filter, dimensionless (0: off).
+    density_diffusion: f32,
+}
+
+/// Writes the δ-SPH filtered density ρ̃ (see the module doc) into `out`, kg/m³.
+fn diffuse_density(
+    params: &ForceParams,
+    positions: &[Vec3],
+    density: &[f32],
+    lists: &NeighbourLists,
+    out: &mut [f32],
+) {
+    let k = &params.kernels;
+    let hs = 0.5 * k.h;
+    let scale = params.density_diffusion * hs * hs * 2.0 * params.mass * k.poly6_grad_coef;
+    // ρ0 g / c²: the hydrostatic density gradient, kg/m⁴, subtracted so that a resting
+    // column is not diffused towards uniform density.
+    let hydro = params.gravity * (params.rest_density / params.stiffness);
+    out.par_chunks_mut(CHUNK)
+        .zip(lists.chunks.par_iter())
+        .enumerate()
+        .for_each(|(c, (out, list))| {
+            for (kk, o) in out.iter_mut().enumerate() {
+                let i = c * CHUNK + kk;
+                let (xi, rho_i) = (positions[i], density[i]);
+                let mut sum = 0.0f32;
+                for &j in list.of(kk) {
+                    let j = j as usize;
+                    let d = xi - positions[j];
+                    let w = k.h2 - d.length_squared();
+                    if w > 0.0 {
+                        sum += (density[j] - rho_i + hydro.dot(d)) * w * w / density[j];
+                    }
+                }
+                *o = rho_i + scale * sum;
+            }
+        });
 }
 
 /// What the force pass saw.
@@ -130,24 +211,45 @@ impl ForceStats {
 }
 
 /// Computes every particle's acceleration and writes `v + a dt` into `v_out` (m/s).
+#[allow(clippy::too_many_arguments)]
 fn force_pass(
     params: &ForceParams,
     positions: &[Vec3],
     velocities: &[Vec3],
     density: &[f32],
+    eos_density: &[f32],
     lists: &NeighbourLists,
     dt: f32,
     v_out: &mut [Vec3],
 ) -> ForceStats {
-    // Monomorphised so a scene without surface tension runs no code for it.
-    match params.surface_tension {
-        Some(sigma) => run::<true>(
-            params, sigma, positions, velocities, density, lists, dt, v_out,
-        ),
-        None => run::<false>(
-            params, 0.0, positions, velocities, density, lists, dt, v_out,
-        ),
+    let f = Fields {
+        positions,
+        velocities,
+        density,
+        eos_density,
+    };
+    // Monomorphised so a scene without surface tension or artificial viscosity runs no
+    // code for it (and the paper's solver keeps its exact arithmetic).
+    let av = params.artificial_viscosity > 0.0;
+    match (params.surface_tension, av) {
+        (Some(sigma), true) => run::<true, true>(params, sigma, &f, lists, dt, v_out),
+        (Some(sigma), false) => run::<true, false>(params, sigma, &f, lists, dt, v_out),
+        (None, true) => run::<false, true>(params, 0.0, &f, lists, dt, v_out),
+        (None, false) => run::<false, false>(params, 0.0, &f, lists, dt, v_out),
     }
+}
+
+/// The per-particle arrays the force pass reads.
+#[derive(Clone, Copy)]
+struct Fields<'a> {
+    /// Positions, metres.
+    positions: &'a [Vec3],
+    /// Velocities, m/s.
+    velocities: &'a [Vec3],
+    /// Summation density, kg/m³.
+    density: &'a [f32],
+    /// Density the state equation reads (filtered when δ > 0), kg/m³.
+    eos_density: &'a [f32],
 }
 
 /// Scalars of the force pass, copied into one place so the hot loop keeps them in
@@ -159,6 +261,10 @@ struct Consts {
     rest_density: f32,
     stiffness: f32,
     floor: f32,
+    /// α c h_s, m²/s: Π_ij = −(α c h_s) μ_ij / ρ̄_ij.
+    av_scale: f32,
+    /// (0.1 h_s)², m²: keeps μ_ij finite for near-coincident pairs.
+    av_eta2: f32,
 }
 
 impl Consts {
@@ -168,68 +274,95 @@ impl Consts {
     }
 }
 
-/// The neighbour sums of one particle: Σ (p_i + p_j)/ρ_j (h − r)² d/r (pressure),
-/// Σ (v_j − v_i)(h − r)/ρ_j (viscosity), and for surface tension the colour-field
-/// gradient and Laplacian. Constant factors are applied by the caller.
+/// The neighbour sums of one particle.
+struct Sums {
+    /// Σ (p_i + p_j)/ρ_j (h − r)² d/r (pressure), Pa·m³/kg.
+    fp: Vec3,
+    /// Σ (v_j − v_i)(h − r)/ρ_j (viscosity).
+    fv: Vec3,
+    /// Colour-field gradient (surface tension), 1/m.
+    normal: Vec3,
+    /// Colour-field Laplacian (surface tension), 1/m².
+    lap: f32,
+    /// Σ Π_ij (h − r)² d/r over approaching pairs (artificial viscosity).
+    fa: Vec3,
+}
+
+/// The neighbour sums of one particle (see [`Sums`]); constant factors are applied by the
+/// caller.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn neighbour_sums<const TENSION: bool>(
+fn neighbour_sums<const TENSION: bool, const AV: bool>(
     c: &Consts,
-    xi: Vec3,
-    vi: Vec3,
+    i: usize,
     p_i: f32,
     neighbours: &[u32],
-    positions: &[Vec3],
-    velocities: &[Vec3],
-    density: &[f32],
-) -> (Vec3, Vec3, Vec3, f32) {
+    f: &Fields,
+) -> Sums {
     let k = &c.kernels;
-    let (mut fp, mut fv) = (Vec3::ZERO, Vec3::ZERO);
+    let (xi, vi, rho_i) = (f.positions[i], f.velocities[i], f.density[i]);
+    let (mut fp, mut fv, mut fa) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
     let (mut normal, mut lap) = (Vec3::ZERO, 0.0f32);
     for &j in neighbours {
         let j = j as usize;
-        let d = xi - positions[j];
+        let d = xi - f.positions[j];
         let r2 = d.length_squared();
         let r = r2.sqrt();
-        let rho_j = density[j];
+        let rho_j = f.density[j];
         let inv_rho_j = 1.0 / rho_j;
         let q = k.h - r;
         // Coincident particles have no pressure direction; viscosity still acts.
         if r > 0.0 {
-            let p_j = c.pressure(rho_j);
+            let p_j = c.pressure(f.eos_density[j]);
             fp += d * ((p_i + p_j) * inv_rho_j * q * q / r);
         }
-        fv += (velocities[j] - vi) * (q * inv_rho_j);
+        let vj = f.velocities[j];
+        fv += (vj - vi) * (q * inv_rho_j);
+        if AV {
+            let vd = (vi - vj).dot(d);
+            if vd < 0.0 && r > 0.0 {
+                let mu = vd / (r2 + c.av_eta2);
+                let pi = -c.av_scale * mu * 2.0 / (rho_i + rho_j);
+                fa += d * (pi * q * q / r);
+            }
+        }
         if TENSION {
             normal += k.poly6_grad(d, r2) * (c.mass * inv_rho_j);
             lap += k.poly6_laplacian(r2) * (c.mass * inv_rho_j);
         }
     }
-    (fp, fv, normal, lap)
+    Sums {
+        fp,
+        fv,
+        normal,
+        lap,
+        fa,
+    }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run<const TENSION: bool>(
+fn run<const TENSION: bool, const AV: bool>(
     params: &ForceParams,
     sigma: f32,
-    positions: &[Vec3],
-    velocities: &[Vec3],
-    density: &[f32],
+    f: &Fields,
     lists: &NeighbourLists,
     dt: f32,
     v_out: &mut [Vec3],
 ) -> ForceStats {
     let k = &params.kernels;
+    let hs = 0.5 * k.h;
     let consts = Consts {
         kernels: *k,
         mass: params.mass,
         rest_density: params.rest_density,
         stiffness: params.stiffness,
         floor: params.pressure_floor,
+        av_scale: params.artificial_viscosity * params.stiffness.sqrt() * hs,
+        av_eta2: 0.01 * hs * hs,
     };
     let m = params.mass;
     let pressure_scale = m * k.spiky_grad_coef * 0.5;
     let visc_scale = m * params.viscosity * k.visc_lap_coef;
+    // a = −Σ m Π ∇W with ∇W_spiky = −(45/(π h⁶)) (h − r)² d/r.
+    let av_accel_scale = m * k.spiky_grad_coef;
     // Kelager's threshold |n| > 7.065 m⁻¹ at h = 0.0457 m, scaled with 1/h.
     let tension_threshold = 7.065 * 0.0457 / k.h;
     v_out
@@ -240,18 +373,15 @@ fn run<const TENSION: bool>(
             let mut stats = ForceStats::default();
             for (kk, vo) in out.iter_mut().enumerate() {
                 let i = c * CHUNK + kk;
-                let (xi, vi, rho_i) = (positions[i], velocities[i], density[i]);
-                let p_i = consts.pressure(rho_i);
-                let (fp, fv, normal, mut lap) = neighbour_sums::<TENSION>(
-                    &consts,
-                    xi,
-                    vi,
-                    p_i,
-                    list.of(kk),
-                    positions,
-                    velocities,
-                    density,
-                );
+                let (vi, rho_i) = (f.velocities[i], f.density[i]);
+                let p_i = consts.pressure(f.eos_density[i]);
+                let Sums {
+                    fp,
+                    fv,
+                    normal,
+                    mut lap,
+                    fa,
+                } = neighbour_sums::<TENSION, AV>(&consts, i, p_i, list.of(kk), f);
                 let mut force = fp * pressure_scale + fv * visc_scale;
                 if TENSION {
                     lap += k.poly6_laplacian(0.0) * (m / rho_i);
@@ -260,7 +390,10 @@ fn run<const TENSION: bool>(
                         force -= normal * (sigma * lap / len);
                     }
                 }
-                let a = force / rho_i + params.gravity;
+                let mut a = force / rho_i + params.gravity;
+                if AV {
+                    a += fa * av_accel_scale;
+                }
                 let v_new = vi + a * dt;
                 let a2 = a.length_squared();
                 if !(a2.is_finite() && v_new.is_finite()) && stats.non_finite.is_none() {

@@ -1,0 +1,152 @@
+//! The frame-level blow-up checks: what a substep's non-finite and speed checks do not see
+//! until long after the state has stopped being physical. Each bound is derived from the
+//! scene (docs/scenes.md, "Blow-up detection"):
+//! - a frame that hit `solver.max_substeps` may not take substeps longer than 1/λ times
+//!   the stability limit (λ = `solver.cfl`): past that the step is past Courant number 1,
+//!   where explicit integration diverges, rather than inside the safety margin λ;
+//! - `muller2003`: the mean compression may not exceed what the state equation gives for
+//!   the largest pressure the scene can hold, ρ0 (5 g H + ½ v_s²) with H the
+//!   domain's height along gravity (hydrostatic head plus the stagnation pressure of a
+//!   flow at 2√(2 g H)) and v_s the fastest initial, jet or (doubled) obstacle speed,
+//!   divided by k and added to what the rest lattice itself reads. `dfsph` holds it to `solver.tolerance`: the
+//!   bound is 100 × that, a failed solve rather than a lagging one. Emitted particles add
+//!   their count over the initial count (what forcing them into the initial volume can
+//!   compress);
+//! - kinetic + potential + internal energy may not rise above its lowest value since
+//!   outside work last acted by more than N m |g| s (every particle falling one lattice
+//!   spacing, what the lattice's settling into its rest density can release) plus λ times
+//!   the kinetic and internal energy at that lowest point (symplectic Euler's energy error
+//!   is of order ω dt ≤ λ of the energy in motion). Frames in which an emitter emits or an
+//!   obstacle moves reset the reference.
+//!
+//! Surface tension turns the compression and energy checks off: Müller's colour-field
+//! force derives from no energy tracked here and is no pressure, so it compresses a drop
+//! past any Laplace pressure 2σ/R (docs/scenes.md).
+
+use super::error::Instability;
+use super::kernels::{Kernels, poly6_cube};
+use super::report::Health;
+use crate::scene::{SolverMethod, ValidScene};
+use glam::Vec3;
+
+/// Factor over `solver.tolerance` of the `dfsph` compression bound, dimensionless.
+const DFSPH_TOLERANCE_FACTOR: f32 = 100.0;
+
+/// The frame-level checks' bounds and the energy reference.
+#[derive(Clone, Debug)]
+pub(crate) struct Guard {
+    /// Largest substep over stability limit a capped frame may take, dimensionless.
+    pub(crate) cap_factor: f32,
+    /// Compression bound before the emitted particles' share, dimensionless.
+    compression_base: f32,
+    /// Particles at t = 0.
+    initial_particles: usize,
+    /// m |g| s, joules: one particle falling one lattice spacing.
+    settle_energy: f64,
+    /// λ = `solver.cfl`, dimensionless.
+    cfl: f64,
+    /// False with surface tension, whose force neither the energy nor the compression
+    /// bound accounts for.
+    checks_on: bool,
+    /// Lowest energy since outside work last acted and the rise allowed over it, joules.
+    reference: Option<(f64, f64)>,
+}
+
+impl Guard {
+    /// The bounds for `valid`, with `initial_speed` (m/s) the fastest initial particle.
+    pub(crate) fn new(valid: &ValidScene, initial_speed: f32) -> Self {
+        let scene = &valid.scene;
+        let f = &valid.fluid;
+        let gravity = Vec3::from_array(scene.gravity);
+        let extent = Vec3::from_array(scene.domain.max) - Vec3::from_array(scene.domain.min);
+        // g H: gravity's work per unit mass across the domain.
+        let gh = gravity.abs().dot(extent);
+        let jet = scene.emitters.iter().map(|e| e.speed).fold(0.0, f32::max);
+        let obstacle = scene
+            .obstacles
+            .iter()
+            .filter_map(|o| o.motion().map(|m| 2.0 * m.top_speed()))
+            .fold(0.0, f32::max);
+        let vs = initial_speed.max(jet).max(obstacle);
+        let compression_base = match scene.solver.method {
+            SolverMethod::Muller2003 => {
+                lattice_compression(f.kernel_radius, f.spacing)
+                    + (5.0 * gh + 0.5 * vs * vs) / f.stiffness
+            }
+            SolverMethod::Dfsph => DFSPH_TOLERANCE_FACTOR * scene.solver.tolerance,
+        };
+        Self {
+            cap_factor: 1.0 / scene.solver.cfl,
+            compression_base,
+            initial_particles: valid.initial_particles,
+            settle_energy: (f.mass * gravity.length() * f.spacing) as f64,
+            cfl: scene.solver.cfl as f64,
+            checks_on: f.surface_tension.is_none(),
+            reference: None,
+        }
+    }
+
+    /// The mean compression bound with `particles` alive, dimensionless.
+    pub(crate) fn compression_bound(&self, particles: usize) -> f32 {
+        let emitted = particles.saturating_sub(self.initial_particles) as f32;
+        self.compression_base + emitted / self.initial_particles.max(1) as f32
+    }
+
+    /// Checks the health after a frame; `worked` is true when an emitter or a moving
+    /// obstacle did work during it.
+    pub(crate) fn check(&mut self, h: &Health, worked: bool) -> Result<(), Instability> {
+        if !self.checks_on {
+            return Ok(());
+        }
+        let bound = self.compression_bound(h.particles);
+        if h.mean_density_deviation > bound {
+            return Err(Instability::Compression {
+                mean: h.mean_density_deviation,
+                bound,
+            });
+        }
+        let energy = h.total_energy();
+        match self.reference {
+            Some((reference, tolerance)) if !worked => {
+                if energy > reference + tolerance {
+                    return Err(Instability::EnergyRise {
+                        energy,
+                        reference,
+                        tolerance,
+                    });
+                }
+                if energy < reference {
+                    self.reference = Some((energy, tolerance_now(self, h)));
+                }
+            }
+            // The first frame's density pass is the first to read the lattice: its
+            // energy, not the creation's rest densities, is the first reference.
+            _ => self.reference = Some((energy, tolerance_now(self, h))),
+        }
+        Ok(())
+    }
+}
+
+/// The rise allowed over the state `h`, joules.
+fn tolerance_now(g: &Guard, h: &Health) -> f64 {
+    h.particles as f64 * g.settle_energy + g.cfl * (h.kinetic_energy + h.internal_energy)
+}
+
+/// The compression max(0, ρ/ρ0 − 1) the poly6 density reads on a resting cubic lattice of
+/// spacing `s` (metres) at support radius `h` (metres), dimensionless.
+fn lattice_compression(h: f32, s: f32) -> f32 {
+    let k = Kernels::new(h);
+    let n = (h / s).ceil() as i32;
+    let mut sum = 0.0f64;
+    for x in -n..=n {
+        for y in -n..=n {
+            for z in -n..=n {
+                let r2 = ((x * x + y * y + z * z) as f32) * s * s;
+                sum += poly6_cube(k.h2 - r2) as f64;
+            }
+        }
+    }
+    // ρ / ρ0 = m Σ W / ρ0 with m = ρ0 s³.
+    let ratio = sum * (k.poly6_coef * s * s * s) as f64;
+    (ratio - 1.0).max(0.0) as f32
+}
