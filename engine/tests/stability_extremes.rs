@@ -417,9 +417,9 @@ fn dam(method: &str, viscosity: f32, stiffness: f32, ratio: f32) -> Scene {
     .expect("test scene parses")
 }
 
-/// Simulated time each grid cell runs, seconds: half a period of the tank's first
-/// sloshing mode (0.88 s) and the dam break's front past the tank's middle.
-const GRID_TIME: f64 = 0.5;
+/// Simulated time each grid cell runs, seconds: a third of a period of the tank's first
+/// sloshing mode (0.88 s), twice the longest a blow-up took to show.
+const GRID_TIME: f64 = 0.3;
 
 /// How long a cell may stay out of the physical regime before it must have stopped with
 /// `unstable`, seconds.
@@ -506,7 +506,7 @@ fn grid_cell(scene: &Scene) -> String {
 /// or stops with `unstable` within [`GRACE`] of leaving the physical regime. Prints a
 /// markdown table of the outcomes (docs/validation.md holds the last one).
 #[test]
-#[ignore = "96 cells of up to 0.5 s on 17,200 and 3,000 particles (about 30 min on 2 cores); CI runs it by name in release"]
+#[ignore = "96 cells of up to 0.3 s on 17,200 and 3,000 particles (about 20 min on 2 cores); CI runs it by name in release"]
 fn low_viscosity_grid_runs_physically_or_stops_unstable() {
     type Make = fn(&str, f32, f32, f32) -> Scene;
     let scenes: [(&str, Make); 2] = [("slosh", slosh), ("dam break", dam)];
@@ -564,7 +564,7 @@ fn the_paper_solver_at_water_viscosity_stops_unstable_naming_the_knobs() {
     assert_eq!(sim.step_frame().unwrap_err(), err, "it stays stopped");
 }
 
-/// The same scene with the stabilising terms at their defaults runs 0.3 s physically.
+/// The same scene with the stabilising terms at their defaults runs physically.
 #[test]
 fn the_issue_scene_with_default_stabilisation_sloshes_physically() {
     let mut scene = slosh("muller2003", 1e-3, 200.0, 2.0);

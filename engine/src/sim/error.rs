@@ -91,8 +91,9 @@ impl Instability {
             }
             Self::EnergyRise { .. } => {
                 "try fluid.artificial_viscosity (0.1, the default, or more), a higher \
-                 fluid.viscosity, a lower fluid.stiffness with a larger solver.max_substeps, \
-                 or a coarser fluid.particle_spacing"
+                 fluid.viscosity, a fluid.stiffness of at least 20 g H (compression under 5 %, \
+                 H the water's depth) with a larger solver.max_substeps, or a coarser \
+                 fluid.particle_spacing"
             }
         }
     }

@@ -150,3 +150,77 @@ fn lattice_compression(h: f32, s: f32) -> f32 {
     let ratio = sum * (k.poly6_coef * s * s * s) as f64;
     (ratio - 1.0).max(0.0) as f32
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Limits, preset, validate};
+
+    fn dam_break_guard() -> (Guard, ValidScene) {
+        let valid = validate(&preset("dam_break").unwrap(), &Limits::default()).unwrap();
+        (Guard::new(&valid, 0.0), valid)
+    }
+
+    fn health(particles: usize, compression: f32, kinetic: f64, potential: f64) -> Health {
+        Health {
+            particles,
+            mean_density_deviation: compression,
+            kinetic_energy: kinetic,
+            potential_energy: potential,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_compression_bound_is_the_head_and_stagnation_pressure_over_k() {
+        let (g, v) = dam_break_guard();
+        // The dam_break preset: k = 200 m²/s², a 0.4 m tall domain, nothing moving.
+        let expected =
+            lattice_compression(v.fluid.kernel_radius, v.fluid.spacing) + 5.0 * 9.8 * 0.4 / 200.0;
+        let n = v.initial_particles;
+        assert!((g.compression_bound(n) - expected).abs() < 1e-6);
+        // Emitted particles widen it by their share of the initial count.
+        assert!((g.compression_bound(2 * n) - expected - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_compression_past_the_bound_is_unstable() {
+        let (mut g, v) = dam_break_guard();
+        let n = v.initial_particles;
+        let bound = g.compression_bound(n);
+        assert!(g.check(&health(n, 0.99 * bound, 0.0, 1.0), false).is_ok());
+        assert!(matches!(
+            g.check(&health(n, 1.01 * bound, 0.0, 1.0), false),
+            Err(Instability::Compression { .. })
+        ));
+    }
+
+    #[test]
+    fn energy_may_fall_but_not_rise_past_the_tolerance_unless_outside_work_acted() {
+        let (mut g, v) = dam_break_guard();
+        let n = v.initial_particles;
+        let settle = n as f64 * (v.fluid.mass * 9.8 * v.fluid.spacing) as f64;
+        g.check(&health(n, 0.0, 0.0, 10.0), false).unwrap();
+        // Falling lowers the reference; a rise back within N m g s is allowed.
+        g.check(&health(n, 0.0, 0.0, 9.0), false).unwrap();
+        g.check(&health(n, 0.0, 0.0, 9.0 + 0.99 * settle), false)
+            .unwrap();
+        let rise = health(n, 0.0, 0.0, 9.0 + 1.01 * settle);
+        assert!(matches!(
+            g.check(&rise, false),
+            Err(Instability::EnergyRise { reference, .. }) if reference == 9.0
+        ));
+        // An emitter or a moving obstacle doing work resets the reference instead.
+        g.check(&rise, true).unwrap();
+        g.check(&health(n, 0.0, 0.0, 9.0 + 1.5 * settle), false)
+            .unwrap();
+    }
+
+    #[test]
+    fn the_rest_lattice_reads_its_own_compression() {
+        // h/s = 1.7: poly6 reads below ρ0 on the lattice, so nothing is added.
+        assert_eq!(lattice_compression(0.017, 0.01), 0.0);
+        // A wide kernel over a fine lattice approaches the integral of W, 1.
+        assert!(lattice_compression(0.04, 0.002) < 0.01);
+    }
+}

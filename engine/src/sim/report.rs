@@ -22,9 +22,9 @@ pub struct Health {
     pub kinetic_energy: f64,
     /// Gravitational potential energy Σ m (−g)·(x − domain.min), joules.
     pub potential_energy: f64,
-    /// `muller2003`: elastic energy of the state equation, Σ m k (ρ − ρ0)² / (2 ρ0²) over
-    /// the particles whose pressure acts (ρ > ρ0 only when clamped), joules; 0 for `dfsph`,
-    /// which is incompressible.
+    /// `muller2003`: elastic energy of the state equation p = k (ρ − ρ0), the work
+    /// Σ m ∫ p/ρ² dρ = Σ m k (ln(ρ/ρ0) + ρ0/ρ − 1) over the particles whose pressure acts
+    /// (ρ > ρ0 only when clamped), joules; 0 for `dfsph`, which is incompressible.
     pub internal_energy: f64,
 }
 

@@ -492,10 +492,11 @@ impl Simulation {
         let mass = f.mass as f64;
         let gravity = Vec3::from_array(self.valid.scene.gravity);
         let origin = Vec3::from_array(self.valid.scene.domain.min);
-        // Elastic energy per unit mass k (ρ − ρ0)² / (2 ρ0²), the integral of p/ρ² dρ to
-        // second order; dfsph has no state equation.
-        let elastic = match self.valid.scene.solver.method {
-            SolverMethod::Muller2003 => f.stiffness as f64 / (2.0 * (rho0 as f64).powi(2)),
+        // Elastic energy per unit mass, ∫ p/ρ² dρ from ρ0 for p = k (ρ − ρ0):
+        // k (ln(ρ/ρ0) + ρ0/ρ − 1), exact (a soft k compresses tens of per cent, where the
+        // quadratic approximation overstates it by half). dfsph has no state equation.
+        let stiffness = match self.valid.scene.solver.method {
+            SolverMethod::Muller2003 => f.stiffness as f64,
             SolverMethod::Dfsph => 0.0,
         };
         let clamp = f.clamp_pressure;
@@ -514,9 +515,9 @@ impl Simulation {
                     v2max = v2max.max(v2);
                     energy[0] += 0.5 * mass * v2 as f64;
                     energy[1] -= mass * gravity.dot(p.position[i] - origin) as f64;
-                    let drho = (p.density[i] - rho0) as f64;
-                    if !clamp || drho > 0.0 {
-                        energy[2] += mass * elastic * drho * drho;
+                    let x = (p.density[i] / rho0) as f64;
+                    if !clamp || x > 1.0 {
+                        energy[2] += mass * stiffness * (x.ln() + 1.0 / x - 1.0);
                     }
                     escaped += self.collisions.is_escaped(p.position[i]) as usize;
                 }
@@ -610,6 +611,28 @@ mod tests {
         let mut sim = dam_break();
         sim.particles.velocity[0] = Vec3::new(f32::NAN, 0.0, 0.0);
         assert_stops(sim, "non-finite");
+    }
+
+    #[test]
+    fn a_capped_frame_past_courant_number_one_stops_the_simulation() {
+        // 120 m/s along the tank (below the 10× blow-up bound of ≈190 m/s) asks for a
+        // substep of 0.4 h / (v + √k) ≈ 50 µs after the first substep: 63 substeps left
+        // for the frame are 3× that, past the 1/cfl = 2.5× a capped frame may take.
+        let mut sim = dam_break();
+        sim.particles.velocity[0] = Vec3::new(120.0, 0.0, 0.0);
+        let err = sim.step_frame().expect_err("the capped frame must stop");
+        assert!(
+            matches!(
+                err,
+                SimError::Unstable {
+                    reason: Instability::SubstepCap { .. },
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(err.to_string().contains("solver.max_substeps"), "{err}");
+        assert_eq!(sim.step_frame().unwrap_err(), err);
     }
 
     #[test]
