@@ -11,7 +11,10 @@
 //! deleted or the server shuts down, 1002/1007/1009 for a broken, non-UTF-8 or oversized
 //! frame, 1008 past the message budget of [`super::ws_guard`], 1011 when the output cannot
 //! be made, 1013 when the compute queue is full. A client that stops reading or goes
-//! silent is dropped without one.
+//! silent is dropped without one. When the simulation fails (e.g. `unstable`), the stream
+//! sends the last frame, then one text message `{"failure": MESSAGE}` with the same message
+//! as the session's status, then closes with 1011 (a close reason holds at most 123 bytes,
+//! too few for the message).
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -166,6 +169,8 @@ enum End {
     Client,
     /// The server closes with this code and reason.
     Close(u16, String),
+    /// The simulation failed with this message.
+    Failed(String),
     /// The connection is gone or not reading: nothing more can be sent.
     Gone,
 }
@@ -209,6 +214,10 @@ async fn serve(
                 _ => break End::Gone,
             }
             continue;
+        }
+        // Checked once the latest frame is out, so a client sees the state that failed.
+        if let Some(failure) = session.status().failure {
+            break End::Failed(failure);
         }
         let wake = heard + if pinged { READ_TIMEOUT } else { PING_AFTER };
         tokio::select! {
@@ -260,6 +269,13 @@ async fn serve(
             return;
         }
         End::Close(code, why) => (code, why),
+        End::Failed(failure) => {
+            let text = serde_json::json!({ "failure": failure }).to_string();
+            if !flushed(socket.send(Message::Text(text.into()))).await {
+                return;
+            }
+            (close_code::ERROR, "the simulation failed".to_string())
+        }
         End::Gone => return,
     };
     // A close reason is at most 123 bytes: cut on a character boundary.
