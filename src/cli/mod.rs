@@ -25,7 +25,8 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the HTTP/WebSocket service (the default when no subcommand is given).
-    Serve(serve::Args),
+    // Boxed: the service's flags outweigh every other command's several times over.
+    Serve(Box<serve::Args>),
     /// Simulate a scene offline and print per-frame health and a timing table.
     Simulate(simulate::Args),
     /// Simulate to a frame and write its marching-cubes surface as binary glTF (.glb).
@@ -44,8 +45,8 @@ enum Command {
 /// its causes.
 pub fn run() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command.unwrap_or(Command::Serve(cli.serve)) {
-        Command::Serve(args) => serve::run(args),
+    let result = match cli.command.unwrap_or(Command::Serve(Box::new(cli.serve))) {
+        Command::Serve(args) => serve::run(*args),
         Command::Simulate(args) => simulate::run(args),
         Command::Mesh(args) => mesh::run(args),
         Command::Render(args) => render::run(args),
