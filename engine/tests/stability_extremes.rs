@@ -506,7 +506,7 @@ fn grid_cell(scene: &Scene) -> String {
 /// or stops with `unstable` within [`GRACE`] of leaving the physical regime. Prints a
 /// markdown table of the outcomes (docs/validation.md holds the last one).
 #[test]
-#[ignore = "96 cells of up to 0.3 s on 17,200 and 3,000 particles (about 11 min on 2 cores); .ci/run runs it by name"]
+#[ignore = "96 cells of up to 0.3 s on 17,200 and 3,000 particles (minutes on 2 cores); .ci/run runs it by name"]
 fn low_viscosity_grid_runs_physically_or_stops_unstable() {
     type Make = fn(&str, f32, f32, f32) -> Scene;
     let scenes: [(&str, Make); 2] = [("slosh", slosh), ("dam break", dam)];
