@@ -341,12 +341,7 @@ async fn output_cache_holds_at_most_max_cache_bytes_over_all_sessions() {
     assert_eq!(res.status(), 200);
     assert!(metric(&srv, "toonwater_output_cache_bytes").await < before);
     for id in &ids {
-        let res = srv
-            .client
-            .delete(srv.url(&format!("/v1/sessions/{id}")))
-            .send()
-            .await
-            .unwrap();
+        let res = srv.delete(&format!("/v1/sessions/{id}")).await;
         assert_eq!(res.status(), 204);
     }
     assert_eq!(metric(&srv, "toonwater_output_cache_bytes").await, 0);
@@ -412,12 +407,7 @@ async fn uncancellable_compute_deleting_a_session_stops_its_step() {
         })
     };
     tokio::time::sleep(Duration::from_millis(300)).await;
-    let res = srv
-        .client
-        .delete(srv.url(&format!("/v1/sessions/{slow}")))
-        .send()
-        .await
-        .unwrap();
+    let res = srv.delete(&format!("/v1/sessions/{slow}")).await;
     assert_eq!(res.status(), 204);
     let res = tokio::time::timeout(Duration::from_secs(30), step)
         .await
@@ -763,12 +753,7 @@ async fn uncancellable_compute_a_deleted_step_stops_within_100_ms() {
     };
     tokio::time::sleep(Duration::from_secs(2)).await;
     let t0 = std::time::Instant::now();
-    let res = srv
-        .client
-        .delete(srv.url(&format!("/v1/sessions/{id}")))
-        .send()
-        .await
-        .unwrap();
+    let res = srv.delete(&format!("/v1/sessions/{id}")).await;
     assert_eq!(res.status(), 204);
     let (answered, status) = step.await.unwrap();
     assert_eq!(status, 404);

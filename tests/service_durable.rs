@@ -196,12 +196,7 @@ async fn an_unwritable_job_record_marks_that_job_corrupt_and_the_server_goes_on(
     .await;
     assert_eq!(code, "conflict");
     for id in [id.as_str(), "jgarbage"] {
-        let res = srv
-            .client
-            .delete(srv.url(&format!("/v1/jobs/{id}")))
-            .send()
-            .await
-            .unwrap();
+        let res = srv.delete(&format!("/v1/jobs/{id}")).await;
         assert_eq!(res.status(), 204);
         assert!(!dir.join("jobs").join(id).exists());
     }

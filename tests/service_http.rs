@@ -110,7 +110,7 @@ async fn session_flow_create_step_particles_mesh_frame_delete() {
 
     let list: Value = srv.get("/v1/sessions").await.json().await.unwrap();
     assert_eq!(list["sessions"].as_array().unwrap().len(), 1);
-    let res = srv.client.delete(srv.url(&location)).send().await.unwrap();
+    let res = srv.delete(&location).await;
     assert_eq!(res.status(), 204);
     assert_eq!(error_of(srv.get(&location).await, 404).await.0, "not_found");
     srv.stop().await;

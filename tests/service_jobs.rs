@@ -108,15 +108,7 @@ async fn a_job_runs_to_completion_with_monotone_progress_and_an_archive() {
         );
     }
     // Removing a finished job removes its files.
-    assert_eq!(
-        srv.client
-            .delete(srv.url(&location))
-            .send()
-            .await
-            .unwrap()
-            .status(),
-        204
-    );
+    assert_eq!(srv.delete(&location).await.status(), 204);
     assert_eq!(error_of(srv.get(&location).await, 404).await.0, "not_found");
     assert!(!srv.data_dir.join("jobs").join(&id).exists());
     srv.stop().await;
@@ -182,12 +174,7 @@ async fn cancel_and_restart_keep_what_was_finished() {
         .unwrap();
     let cancelled = cancelled["id"].as_str().unwrap().to_string();
     wait_for(&srv, &cancelled, |r| r["frames_done"].as_u64() >= Some(1)).await;
-    let res = srv
-        .client
-        .delete(srv.url(&format!("/v1/jobs/{cancelled}")))
-        .send()
-        .await
-        .unwrap();
+    let res = srv.delete(&format!("/v1/jobs/{cancelled}")).await;
     assert_eq!(res.status(), 200);
     let r: Value = res.json().await.unwrap();
     assert_eq!(r["state"], "cancelled");

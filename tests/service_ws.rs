@@ -55,12 +55,7 @@ async fn stream_twenty_meshes_then_close_on_delete() {
         "frames only move on: {frames:?}"
     );
     // Deleting the session closes the stream with 1001 (going away).
-    let res = srv
-        .client
-        .delete(srv.url(&format!("/v1/sessions/{id}")))
-        .send()
-        .await
-        .unwrap();
+    let res = srv.delete(&format!("/v1/sessions/{id}")).await;
     assert_eq!(res.status(), 204);
     let close = loop {
         match tokio::time::timeout(Duration::from_secs(30), ws.next())

@@ -407,20 +407,27 @@ impl Limit {
     ];
 }
 
+/// Asserts that a flag group parsed from no arguments equals its `Default`, so clap's
+/// defaults and `impl Default` cannot drift apart. The groups have no `PartialEq`; their
+/// Debug form shows every field.
+#[cfg(test)]
+pub(crate) fn assert_flags_default_to_default<T>()
+where
+    T: clap::Args + clap::FromArgMatches + Default + std::fmt::Debug,
+{
+    let matches = T::augment_args(clap::Command::new("serve")).get_matches_from(["serve"]);
+    let parsed = T::from_arg_matches(&matches).unwrap();
+    assert_eq!(format!("{parsed:?}"), format!("{:?}", T::default()));
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::{Args, Command, FromArgMatches};
+    use clap::{Args, Command};
 
     #[test]
     fn the_flags_default_to_what_default_gives() {
-        let matches = ServerLimits::augment_args(Command::new("serve")).get_matches_from(["serve"]);
-        let parsed = ServerLimits::from_arg_matches(&matches).unwrap();
-        // ServerLimits has no PartialEq; its Debug form shows every field.
-        assert_eq!(
-            format!("{parsed:?}"),
-            format!("{:?}", ServerLimits::default())
-        );
+        assert_flags_default_to_default::<ServerLimits>();
     }
 
     /// `1234567` as `1,234,567`, as the spec writes numbers.

@@ -265,6 +265,12 @@ impl Job {
         lock(&self.record).clone()
     }
 
+    /// What `f` reads of the record, without cloning it (its file list grows with every
+    /// written frame, and the quota checks read every job's record per frame).
+    fn read<T>(&self, f: impl FnOnce(&JobRecord) -> T) -> T {
+        f(&lock(&self.record))
+    }
+
     /// Path of a listed file, or 404.
     pub fn file(&self, name: &str) -> Result<PathBuf, ApiError> {
         let r = lock(&self.record);
@@ -505,9 +511,7 @@ impl Jobs {
     pub fn stored_bytes(&self, owner_name: &str) -> u64 {
         lock(&self.map)
             .values()
-            .map(|j| j.record())
-            .filter(|r| r.owner == owner_name)
-            .map(|r| r.bytes)
+            .map(|j| j.read(|r| if r.owner == owner_name { r.bytes } else { 0 }))
             .sum()
     }
 
@@ -602,18 +606,23 @@ impl Jobs {
         limits: &ServerLimits,
         quotas: &Quotas,
     ) -> Result<(), ApiError> {
-        let records: Vec<JobRecord> = map.values().map(|j| j.record()).collect();
-        let active = records.iter().filter(|r| r.state.active()).count();
+        // (active, owner's active, owner's bytes) over every job.
+        let (active, mine_active, mine_bytes) = map.values().fold((0, 0, 0), |(a, n, b), j| {
+            j.read(|r| {
+                let on = usize::from(r.state.active());
+                if r.owner == owner.name() {
+                    (a + on, n + on, b + r.bytes)
+                } else {
+                    (a + on, n, b)
+                }
+            })
+        });
         if active >= limits.max_active_jobs {
             return Err(too_many_jobs(active, limits));
         }
         if !owner.quotas_apply() {
             return Ok(());
         }
-        let mine = records.iter().filter(|r| r.owner == owner.name());
-        let (mine_active, mine_bytes) = mine.fold((0, 0), |(n, b), r| {
-            (n + usize::from(r.state.active()), b + r.bytes)
-        });
         if mine_active >= quotas.owner_max_active_jobs {
             return Err(exceeded(
                 Limit::OwnerMaxActiveJobs,
@@ -731,7 +740,7 @@ impl Jobs {
     /// `max_bytes` (0: no bound). Returns the ids removed.
     pub fn sweep(&self, now_s: u64, max_age_s: u64, max_bytes: u64) -> Vec<String> {
         let all = self.all_jobs();
-        let mut total: u64 = all.iter().map(|j| j.record().bytes).sum();
+        let mut total: u64 = all.iter().map(|j| j.read(|r| r.bytes)).sum();
         let mut removed = Vec::new();
         for job in all {
             let r = job.record();
@@ -744,7 +753,7 @@ impl Jobs {
                 continue;
             }
             let _writing = lock(&job.persist);
-            if job.removed.load(Ordering::Acquire) || job.record().state.active() {
+            if job.removed.load(Ordering::Acquire) || job.read(|r| r.state.active()) {
                 continue;
             }
             match self.discard(&job) {

@@ -90,12 +90,20 @@ pub struct Inner {
     pub outputs: Arc<OutputCache>,
     /// Counters for `/metrics`.
     pub metrics: Metrics,
-    /// When each session was last named by a request, for idle expiry.
-    pub last_seen: expiry::LastSeen,
     /// One permit per open stream.
     pub streams: Arc<Semaphore>,
     /// Becomes true when the server shuts down.
     pub shutdown: watch::Receiver<bool>,
+}
+
+impl Inner {
+    /// Deletes session `id` if `owner` sees it (404 otherwise) and drops its cached
+    /// outputs: the cache budget is server-wide, so a gone session must not hold it.
+    pub fn remove_session(&self, id: &str, owner: &owner::Owner) -> Result<(), ApiError> {
+        self.sessions.remove(id, owner)?;
+        self.outputs.forget(id);
+        Ok(())
+    }
 }
 
 /// Shared state handed to every handler.
@@ -119,7 +127,6 @@ pub fn state(config: Config, shutdown: watch::Receiver<bool>) -> std::io::Result
         outputs: Arc::new(OutputCache::new(config.limits.max_cache_bytes)),
         streams: Arc::new(Semaphore::new(config.limits.max_streams)),
         metrics: Metrics::default(),
-        last_seen: expiry::LastSeen::default(),
         jobs,
         shutdown,
         config,
@@ -160,10 +167,6 @@ pub fn app(state: AppState) -> Router {
             auth::middleware,
         ))
         .layer(axum::middleware::from_fn_with_state(state.clone(), count))
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            expiry::middleware,
-        ))
         // Outside authentication: preflights carry no token.
         .layer(tower::util::option_layer(cors))
         // One INFO line per request: its method, path, status and latency.

@@ -177,12 +177,7 @@ mod tests {
 
     #[test]
     fn the_quota_flags_default_to_what_default_gives() {
-        use clap::{Args, Command, FromArgMatches};
-        let m = Quotas::augment_args(Command::new("serve")).get_matches_from(["serve"]);
-        assert_eq!(
-            format!("{:?}", Quotas::from_arg_matches(&m).unwrap()),
-            format!("{:?}", Quotas::default())
-        );
+        crate::server::config::assert_flags_default_to_default::<Quotas>();
     }
 
     #[test]

@@ -66,14 +66,9 @@ pub async fn periodically(state: AppState) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::{Args, Command, FromArgMatches};
 
     #[test]
     fn the_retention_flags_default_to_what_default_gives() {
-        let m = Retention::augment_args(Command::new("serve")).get_matches_from(["serve"]);
-        assert_eq!(
-            format!("{:?}", Retention::from_arg_matches(&m).unwrap()),
-            format!("{:?}", Retention::default())
-        );
+        crate::server::config::assert_flags_default_to_default::<Retention>();
     }
 }

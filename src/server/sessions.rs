@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::SystemTime;
+use std::time::{Duration, Instant, SystemTime};
 
 use serde::Serialize;
 use tokio::sync::watch;
@@ -95,6 +95,9 @@ pub struct Session {
     run: Mutex<(Option<RunMode>, u64)>,
     /// Set when the session is deleted, so streams close.
     pub closed: watch::Sender<bool>,
+    /// When a request of its owner last named it (or it was created): idle sessions
+    /// expire from this (`super::expiry`).
+    last_used: Mutex<Instant>,
 }
 
 /// Locks a mutex, ignoring poisoning: a panic inside an engine call leaves the state as it
@@ -183,6 +186,16 @@ impl Session {
     /// [`super::compute::Priority`]).
     pub fn watched(&self) -> bool {
         self.frames.receiver_count() > 0
+    }
+
+    /// How long since it was last used (see [`Session::touch`]) or created.
+    pub fn idle_for(&self) -> Duration {
+        lock(&self.last_used).elapsed()
+    }
+
+    /// Marks it used now: a request of its owner named it, or a stream is watching it.
+    pub fn touch(&self) {
+        *lock(&self.last_used) = Instant::now();
     }
 
     /// Whether and how the session is running.
@@ -319,6 +332,7 @@ impl Sessions {
             renderer: Mutex::new(FrameRenderer::new()),
             run: Mutex::new((None, 0)),
             closed: watch::Sender::new(false),
+            last_used: Mutex::new(Instant::now()),
         });
         map.insert(id, session.clone());
         Ok(session)
@@ -399,13 +413,17 @@ impl Sessions {
         Ok(())
     }
 
-    /// The session with that id, if `owner` sees it (404 otherwise, as for no session).
+    /// The session with that id, if `owner` sees it (404 otherwise, as for no session);
+    /// marks it used now.
     pub fn get(&self, id: &str, owner: &Owner) -> Result<Arc<Session>, ApiError> {
-        lock(&self.map)
+        let session = lock(&self.map)
             .get(id)
             .filter(|s| owner.sees(&s.owner))
             .cloned()
-            .ok_or_else(|| ApiError::NotFound(format!("no session `{id}`")))
+            .ok_or_else(|| ApiError::NotFound(format!("no session `{id}`")))?;
+        // Every route that names a session comes through here: that is what "in use" means.
+        session.touch();
+        Ok(session)
     }
 
     /// Every session `owner` sees, oldest first.

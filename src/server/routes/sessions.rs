@@ -86,8 +86,7 @@ pub async fn remove(
     owner: Owner,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
-    state.sessions.remove(&id, &owner)?;
-    state.outputs.forget(&id);
+    state.remove_session(&id, &owner)?;
     Ok(StatusCode::NO_CONTENT)
 }
 
