@@ -5,7 +5,10 @@
 //! dependencies. This crate adds:
 //! - [`server`]: sessions over HTTP and WebSocket, render jobs in a data directory, limits
 //!   and one JSON error shape, on axum; CPU work on a bounded pool.
+//! - [`farm`]: the distributed mode: jobs on PostgreSQL and an object store, run by
+//!   `toonwater worker` processes anywhere.
 //!
 //! The binary (`src/main.rs`) is the CLI: `serve` (the default) plus offline subcommands.
 
+pub mod farm;
 pub mod server;

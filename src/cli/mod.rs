@@ -8,6 +8,7 @@ mod simulate;
 mod token;
 mod tradeoff;
 mod tradeoff_plot;
+mod worker;
 
 use clap::{Parser, Subcommand};
 
@@ -37,6 +38,8 @@ enum Command {
     Presets(presets::Args),
     /// Measure the speed/accuracy trade: dam break × solvers × quality presets.
     Tradeoff(tradeoff::Args),
+    /// Run distributed jobs' tasks from the database (`--database-url`, `--store-url`).
+    Worker(worker::Args),
     /// Make a bearer token: its token-file line to stdout, the token to stderr.
     Token(token::Args),
 }
@@ -53,6 +56,7 @@ pub fn run() -> std::process::ExitCode {
         Command::Presets(args) => presets::run(args),
         Command::Tradeoff(args) => tradeoff::run(args),
         Command::Token(args) => token::run(args),
+        Command::Worker(args) => worker::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

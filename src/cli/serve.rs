@@ -10,7 +10,8 @@ pub struct Args {
     config: Config,
 }
 
-pub fn run(args: Args) -> anyhow::Result<()> {
+/// Logs to stderr: `RUST_LOG` or the default filter, colour only on a terminal.
+pub fn init_logging() {
     use std::io::IsTerminal;
     tracing_subscriber::fmt()
         // Colour codes only for a terminal: logs piped to files and CI stay plain text.
@@ -20,6 +21,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .unwrap_or_else(|_| "toonwater=info,tower_http=info".into()),
         )
         .init();
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    init_logging();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let addr = args.config.addr;
     // Before binding: a server that may not serve this address never listens on it.

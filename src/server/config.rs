@@ -81,7 +81,24 @@ pub struct Config {
     /// How long and how much finished jobs are kept.
     #[command(flatten)]
     pub retention: Retention,
+    /// The distributed mode's database and store (neither: the embedded mode).
+    #[command(flatten)]
+    pub farm: crate::farm::FarmConfig,
+    /// Frames per simulation segment of a distributed job (each ends with a checkpoint
+    /// in the store).
+    #[arg(long, env = "TOONWATER_SEGMENT_FRAMES", default_value_t = DEFAULT_SEGMENT_FRAMES,
+        value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub segment_frames: u64,
+    /// Attempts per task of a distributed job before the job fails.
+    #[arg(long, env = "TOONWATER_MAX_ATTEMPTS", default_value_t = DEFAULT_MAX_ATTEMPTS,
+        value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub max_attempts: u32,
 }
+
+/// Default of `--segment-frames`.
+pub const DEFAULT_SEGMENT_FRAMES: u64 = 10;
+/// Default of `--max-attempts`.
+pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
 
 /// What requests may ask for. Past a limit the server answers 413, 422 or 429 with an
 /// error that names the limit (its flag name with `_` for `-`).
@@ -273,6 +290,9 @@ impl Default for Config {
             access: AccessConfig::default(),
             quotas: Quotas::default(),
             retention: Retention::default(),
+            farm: crate::farm::FarmConfig::default(),
+            segment_frames: DEFAULT_SEGMENT_FRAMES,
+            max_attempts: DEFAULT_MAX_ATTEMPTS,
         }
     }
 }

@@ -349,7 +349,7 @@ fn dir_bytes(dir: &Path) -> u64 {
         .sum()
 }
 
-fn now_s() -> u64 {
+pub(crate) fn now_s() -> u64 {
     SystemTime::now()
         .duration_since(SystemTime::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs())
@@ -524,44 +524,7 @@ impl Jobs {
         quotas: &Quotas,
         owner: &Owner,
     ) -> Result<Arc<Job>, ApiError> {
-        if spec.frames == 0 {
-            return Err(ApiError::field("frames", "must be at least 1"));
-        }
-        if spec.frames > limits.max_frames_per_job {
-            return Err(ApiError::limit(
-                Limit::MaxFramesPerJob,
-                Some(spec.frames),
-                limits.max_frames_per_job,
-                format!(
-                    "frames: {} is more than the limit of {} per job",
-                    spec.frames, limits.max_frames_per_job
-                ),
-            ));
-        }
-        if spec.every == 0 || spec.every > spec.frames {
-            return Err(ApiError::field("every", "must be between 1 and `frames`"));
-        }
-        if spec.outputs.is_empty() {
-            return Err(ApiError::field("outputs", "must name at least one output"));
-        }
-        let (scene, prefix) = resolve_scene(
-            spec.preset.as_deref(),
-            spec.scene.as_ref(),
-            spec.overrides.as_ref(),
-        )?;
-        let valid = validate(&scene, &limits.scene_limits())
-            .map_err(|e| ApiError::from_scene(prefix, e))?;
-        spec.surface
-            .clone()
-            .unwrap_or_default()
-            .params(valid.fluid.spacing)
-            .map_err(|e| match e {
-                ApiError::InvalidField { field, message } => {
-                    ApiError::field(format!("surface.{field}"), message)
-                }
-                other => other,
-            })?;
-        spec.frame_params(limits.max_image_pixels)?;
+        check(&spec, limits)?;
         let mut map = lock(&self.map);
         self.admit(&map, owner, limits, quotas)?;
         let id = ids::random_id('j')?;
@@ -770,8 +733,51 @@ impl Jobs {
     }
 }
 
+/// Checks a job spec against the limits and the scene validator: 422 naming the field.
+pub fn check(spec: &JobSpec, limits: &ServerLimits) -> Result<(), ApiError> {
+    if spec.frames == 0 {
+        return Err(ApiError::field("frames", "must be at least 1"));
+    }
+    if spec.frames > limits.max_frames_per_job {
+        return Err(ApiError::limit(
+            Limit::MaxFramesPerJob,
+            Some(spec.frames),
+            limits.max_frames_per_job,
+            format!(
+                "frames: {} is more than the limit of {} per job",
+                spec.frames, limits.max_frames_per_job
+            ),
+        ));
+    }
+    if spec.every == 0 || spec.every > spec.frames {
+        return Err(ApiError::field("every", "must be between 1 and `frames`"));
+    }
+    if spec.outputs.is_empty() {
+        return Err(ApiError::field("outputs", "must name at least one output"));
+    }
+    let (scene, prefix) = resolve_scene(
+        spec.preset.as_deref(),
+        spec.scene.as_ref(),
+        spec.overrides.as_ref(),
+    )?;
+    let valid =
+        validate(&scene, &limits.scene_limits()).map_err(|e| ApiError::from_scene(prefix, e))?;
+    spec.surface
+        .clone()
+        .unwrap_or_default()
+        .params(valid.fluid.spacing)
+        .map_err(|e| match e {
+            ApiError::InvalidField { field, message } => {
+                ApiError::field(format!("surface.{field}"), message)
+            }
+            other => other,
+        })?;
+    spec.frame_params(limits.max_image_pixels)?;
+    Ok(())
+}
+
 /// `owner_max_stored_bytes` is reached with `held` bytes.
-fn stored_full(held: u64, quotas: &Quotas) -> ApiError {
+pub(crate) fn stored_full(held: u64, quotas: &Quotas) -> ApiError {
     ApiError::limit(
         Limit::OwnerMaxStoredBytes,
         Some(held),
@@ -785,7 +791,7 @@ fn stored_full(held: u64, quotas: &Quotas) -> ApiError {
 }
 
 /// `active` jobs are queued or running, as many as `max_active_jobs` allows.
-fn too_many_jobs(active: usize, limits: &ServerLimits) -> ApiError {
+pub(crate) fn too_many_jobs(active: usize, limits: &ServerLimits) -> ApiError {
     ApiError::limit(
         Limit::MaxActiveJobs,
         Some(active as u64 + 1),
@@ -835,6 +841,34 @@ pub async fn run(state: AppState, job: Arc<Job>) {
     super::retention::sweep(&state).await;
 }
 
+/// Sets `pipeline`'s surface, camera and style from `spec` and returns what a written frame
+/// draws: the one configuration of a job's frames, for this backend and the farm's.
+pub fn configure(
+    pipeline: &mut FramePipeline,
+    spec: &JobSpec,
+    max_image_pixels: u64,
+) -> Result<Outputs, ApiError> {
+    let params = spec
+        .surface
+        .clone()
+        .unwrap_or_default()
+        .params(pipeline.simulation().fluid().spacing)?;
+    let speed = spec.surface.as_ref().and_then(|s| s.speed).unwrap_or(true);
+    let frame_params = spec.frame_params(max_image_pixels)?;
+    let frame_spec = pipeline.spec_mut();
+    frame_spec.surface = params;
+    frame_spec.speeds = speed;
+    if let Some(fp) = &frame_params {
+        frame_spec.camera = fp.camera();
+        frame_spec.style = fp.style.clone();
+    }
+    Ok(Outputs {
+        glb: spec.outputs.contains(&JobOutput::Glb),
+        png: frame_params.is_some(),
+        ..Outputs::NONE
+    })
+}
+
 /// Simulates and writes every frame; Ok(true) when all are done and archived, Ok(false)
 /// when cancelled or shut down first.
 async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> {
@@ -851,25 +885,7 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             FramePipeline::from_scene(&scene, &limits).map_err(|e| ApiError::from_scene("scene", e))
         })
         .await?;
-    let params = spec
-        .surface
-        .clone()
-        .unwrap_or_default()
-        .params(pipeline.simulation().fluid().spacing)?;
-    let speed = spec.surface.as_ref().and_then(|s| s.speed).unwrap_or(true);
-    let frame_params = spec.frame_params(state.config.limits.max_image_pixels)?;
-    let frame_spec = pipeline.spec_mut();
-    frame_spec.surface = params;
-    frame_spec.speeds = speed;
-    if let Some(fp) = &frame_params {
-        frame_spec.camera = fp.camera();
-        frame_spec.style = fp.style.clone();
-    }
-    let want = Outputs {
-        glb: spec.outputs.contains(&JobOutput::Glb),
-        png: frame_params.is_some(),
-        ..Outputs::NONE
-    };
+    let want = configure(&mut pipeline, &spec, state.config.limits.max_image_pixels)?;
     // Frames up to here were written before an interruption: simulate them again (the
     // simulation is deterministic) without writing.
     let written = job.record().frames_done;
@@ -927,40 +943,22 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             }
         })?;
     }
-    // The archive's job.json is the record as it will read once done.
-    let mut done = job.record();
-    done.state = JobState::Done;
-    done.archive = true;
-    done.eta_s = None;
-    let record = serde_json::to_vec_pretty(&done).map_err(|e| ApiError::Internal(e.to_string()))?;
-    let (dir, files) = (job.dir.clone(), done.files);
+    let (dir, files) = (job.dir.clone(), job.record().files);
     let size = state
         .compute
         .run_as(Priority::Background, move || {
-            write_archive(&dir, &files, &record)
+            let path = dir.join("archive.tar");
+            durable::write_with(&path, |file| {
+                let mut archive = super::archive::Archive::new(file);
+                for name in &files {
+                    archive.add(name, &std::fs::read(dir.join(name))?)?;
+                }
+                archive.finish(&spec).map(drop)
+            })
+            .map_err(|e| ApiError::Internal(format!("cannot write {}: {e}", path.display())))?;
+            Ok(std::fs::metadata(&path).map_or(0, |m| m.len()))
         })
         .await?;
     job.update(|r| r.bytes += size)?;
     Ok(true)
-}
-
-/// Packs the frame files and `record` (as `job.json`) into `archive.tar`, durably; returns
-/// its size, bytes.
-fn write_archive(dir: &Path, files: &[String], record: &[u8]) -> Result<u64, ApiError> {
-    let path = dir.join("archive.tar");
-    durable::write_with(&path, |file| {
-        let mut tar = tar::Builder::new(file);
-        for name in files {
-            tar.append_path_with_name(dir.join(name), name)?;
-        }
-        let mut header = tar::Header::new_gnu();
-        header.set_size(record.len() as u64);
-        header.set_mode(0o644);
-        header.set_mtime(now_s());
-        header.set_cksum();
-        tar.append_data(&mut header, "job.json", record)?;
-        tar.finish()
-    })
-    .map_err(|e| ApiError::Internal(format!("cannot write {}: {e}", path.display())))?;
-    Ok(std::fs::metadata(&path).map_or(0, |m| m.len()))
 }

@@ -23,6 +23,7 @@
 //!   and rate limit), `ids` (random ids).
 
 pub mod access;
+pub mod archive;
 pub mod auth;
 pub mod cache;
 pub mod compute;
@@ -44,7 +45,7 @@ pub mod render;
 pub mod request_id;
 pub mod retention;
 pub mod routes;
-mod scene_input;
+pub mod scene_input;
 pub mod sessions;
 pub mod shutdown;
 pub mod stream;
@@ -84,6 +85,9 @@ pub struct Inner {
     pub sessions: Sessions,
     /// Jobs, live and reloaded from the data directory.
     pub jobs: Arc<Jobs>,
+    /// The distributed mode's database and store: when set, jobs live there and workers
+    /// run them (`jobs` stays empty).
+    pub farm: Option<crate::farm::Farm>,
     /// The CPU pool.
     pub compute: Compute,
     /// Encoded meshes and frames of every session, under `max_cache_bytes`.
@@ -114,6 +118,15 @@ pub type AppState = Arc<Inner>;
 /// unfinished ones interrupted) and applies job retention. `shutdown` becomes true when the
 /// server stops.
 pub fn state(config: Config, shutdown: watch::Receiver<bool>) -> std::io::Result<AppState> {
+    state_with_farm(config, None, shutdown)
+}
+
+/// [`state`] in the distributed mode when `farm` is set.
+pub fn state_with_farm(
+    config: Config,
+    farm: Option<crate::farm::Farm>,
+    shutdown: watch::Receiver<bool>,
+) -> std::io::Result<AppState> {
     let access = access::Access::new(&config.access, &config.quotas, config.addr)
         .map_err(std::io::Error::other)?;
     let jobs = Arc::new(Jobs::load(&config.data_dir)?);
@@ -128,6 +141,7 @@ pub fn state(config: Config, shutdown: watch::Receiver<bool>) -> std::io::Result
         streams: Arc::new(Semaphore::new(config.limits.max_streams)),
         metrics: Metrics::default(),
         jobs,
+        farm,
         shutdown,
         config,
     });
@@ -230,7 +244,13 @@ pub async fn run(
     let (tx, rx) = watch::channel(false);
     let addr = listener.local_addr()?;
     config.addr = addr;
-    let state = state(config, rx)?;
+    let farm = crate::farm::Farm::connect(&config.farm)
+        .await
+        .map_err(std::io::Error::other)?;
+    if farm.is_some() {
+        tracing::info!("distributed mode: jobs go to the database, workers run them");
+    }
+    let state = state_with_farm(config, farm, rx)?;
     let app = app(state.clone());
     tokio::spawn(retention::periodically(state.clone()));
     tracing::info!(%addr, "serving");

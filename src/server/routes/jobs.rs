@@ -1,7 +1,7 @@
 //! `/v1/jobs`: create (202 + `Location`), list, show, cancel/delete, and downloads.
 
 use axum::extract::{Path, Request, State};
-use axum::http::{HeaderValue, StatusCode, header};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use tower::ServiceExt;
 use tower_http::services::ServeFile;
@@ -12,12 +12,63 @@ use crate::server::extract::ApiJson;
 use crate::server::jobs::{self, JobRecord, JobSpec};
 use crate::server::owner::Owner;
 
-/// `POST /v1/jobs` → 202, `Location` and the record.
+/// `POST /v1/jobs` → 202, `Location` and the record. In the distributed mode an
+/// `Idempotency-Key` header makes a retried request return the first job.
 pub async fn create(
     State(state): State<AppState>,
     owner: Owner,
+    headers: HeaderMap,
     ApiJson(spec): ApiJson<JobSpec>,
 ) -> Result<Response, ApiError> {
+    let key = match headers.get("idempotency-key") {
+        None => None,
+        Some(v) => Some(
+            v.to_str()
+                .map_err(|_| {
+                    ApiError::field("Idempotency-Key", "must be visible ASCII characters")
+                })?
+                .to_owned(),
+        ),
+    };
+    if let Some(farm) = &state.farm {
+        let planning = crate::farm::jobs::Planning {
+            segment_frames: state.config.segment_frames,
+            max_attempts: state.config.max_attempts,
+        };
+        let submitted = farm
+            .submit(
+                spec,
+                key,
+                &owner,
+                &state.config.limits,
+                &state.config.quotas,
+                planning,
+            )
+            .await?;
+        let (record, replayed) = match submitted {
+            crate::farm::jobs::Submitted::Created(r) => (r, false),
+            crate::farm::jobs::Submitted::Replayed(r) => (r, true),
+        };
+        let location = format!("/v1/jobs/{}", record.record.id);
+        let mut res = (
+            StatusCode::ACCEPTED,
+            [(header::LOCATION, location)],
+            axum::Json(record),
+        )
+            .into_response();
+        if replayed {
+            res.headers_mut()
+                .insert("idempotent-replayed", HeaderValue::from_static("true"));
+        }
+        return Ok(res);
+    }
+    if key.is_some() {
+        return Err(ApiError::field(
+            "Idempotency-Key",
+            "is honoured in the distributed mode (--database-url); this server runs jobs \
+             in its data directory",
+        ));
+    }
     let s = state.clone();
     // Validation sizes the scene: cheap, but it is engine work, so off the runtime.
     let job = state
@@ -45,6 +96,10 @@ pub async fn resume(
     owner: Owner,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    if let Some(farm) = &state.farm {
+        let record = farm.resume(&id, &owner).await?;
+        return Ok((StatusCode::ACCEPTED, axum::Json(record)).into_response());
+    }
     let s = state.clone();
     let id2 = id.clone();
     // Resuming writes the record (an fsync): off the async threads.
@@ -60,8 +115,18 @@ pub async fn resume(
 }
 
 /// `GET /v1/jobs`: the caller's jobs (an admin's: everyone's).
-pub async fn list(State(state): State<AppState>, owner: Owner) -> axum::Json<serde_json::Value> {
-    axum::Json(serde_json::json!({ "jobs": state.jobs.list(&owner) }))
+pub async fn list(
+    State(state): State<AppState>,
+    owner: Owner,
+) -> Result<axum::Json<serde_json::Value>, ApiError> {
+    if let Some(farm) = &state.farm {
+        return Ok(axum::Json(
+            serde_json::json!({ "jobs": farm.list(&owner).await? }),
+        ));
+    }
+    Ok(axum::Json(
+        serde_json::json!({ "jobs": state.jobs.list(&owner) }),
+    ))
 }
 
 /// `GET /v1/jobs/{id}`.
@@ -69,8 +134,11 @@ pub async fn show(
     State(state): State<AppState>,
     owner: Owner,
     Path(id): Path<String>,
-) -> Result<axum::Json<JobRecord>, ApiError> {
-    Ok(axum::Json(state.jobs.get(&id, &owner)?.record()))
+) -> Result<Response, ApiError> {
+    if let Some(farm) = &state.farm {
+        return Ok(axum::Json(farm.record(&id, &owner, true).await?).into_response());
+    }
+    Ok(axum::Json::<JobRecord>(state.jobs.get(&id, &owner)?.record()).into_response())
 }
 
 /// `DELETE /v1/jobs/{id}`: cancels an active job (200 and its record) or removes a
@@ -80,6 +148,12 @@ pub async fn remove(
     owner: Owner,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    if let Some(farm) = &state.farm {
+        return Ok(match farm.remove(&id, &owner).await? {
+            Some(record) => axum::Json(record).into_response(),
+            None => StatusCode::NO_CONTENT.into_response(),
+        });
+    }
     let jobs = state.jobs.clone();
     let (id2, owner2) = (id.clone(), owner.clone());
     let cancelled = state
@@ -100,6 +174,10 @@ pub async fn archive(
     Path(id): Path<String>,
     req: Request,
 ) -> Result<Response, ApiError> {
+    if let Some(farm) = &state.farm {
+        let key = farm.file_key(&id, "archive.tar", &owner).await?;
+        return stream(farm, &key, "application/x-tar").await;
+    }
     let job = state.jobs.get(&id, &owner)?;
     if !job.record().archive {
         return Err(ApiError::Conflict(format!(
@@ -117,15 +195,69 @@ pub async fn file(
     Path((id, name)): Path<(String, String)>,
     req: Request,
 ) -> Result<Response, ApiError> {
+    let mime = mime_of(&name);
+    if let Some(farm) = &state.farm {
+        let key = farm.file_key(&id, &name, &owner).await?;
+        return stream(farm, &key, mime).await;
+    }
     let path = state.jobs.get(&id, &owner)?.file(&name)?;
-    let mime = match name.rsplit_once('.').map(|(_, ext)| ext) {
+    serve(path, mime, req).await
+}
+
+fn mime_of(name: &str) -> &'static str {
+    match name.rsplit_once('.').map(|(_, ext)| ext) {
         Some("png") => "image/png",
         Some("glb") => "model/gltf-binary",
         Some("tar") => "application/x-tar",
         Some("json") => "application/json",
         _ => "application/octet-stream",
+    }
+}
+
+/// A store object as the response body, streamed.
+async fn stream(
+    farm: &crate::farm::Farm,
+    key: &str,
+    mime: &'static str,
+) -> Result<Response, ApiError> {
+    let obj = farm
+        .store
+        .stream(key)
+        .await
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, HeaderValue::from_static(mime)),
+            (header::CONTENT_LENGTH, HeaderValue::from(obj.size)),
+        ],
+        axum::body::Body::from_stream(obj.body),
+    )
+        .into_response())
+}
+
+/// `GET /v1/workers`: the distributed mode's workers (an empty list in the embedded mode,
+/// where the server runs jobs itself). Only an admin (or the loopback owner) sees which
+/// job a worker is on.
+pub async fn workers(
+    State(state): State<AppState>,
+    owner: Owner,
+) -> Result<axum::Json<serde_json::Value>, ApiError> {
+    let Some(farm) = &state.farm else {
+        return Ok(axum::Json(
+            serde_json::json!({ "mode": "embedded", "workers": [] }),
+        ));
     };
-    serve(path, mime, req).await
+    let mut workers = farm.workers().await?;
+    if !owner.is_admin() {
+        for w in &mut workers {
+            if let Some(t) = &mut w.current_task {
+                t["job"] = serde_json::Value::Null;
+            }
+        }
+    }
+    Ok(axum::Json(
+        serde_json::json!({ "mode": "distributed", "workers": workers }),
+    ))
 }
 
 async fn serve(

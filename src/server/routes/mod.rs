@@ -38,5 +38,6 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/jobs/{id}/resume", post(jobs::resume)),
         ("/v1/jobs/{id}/archive.tar", get(jobs::archive)),
         ("/v1/jobs/{id}/files/{name}", get(jobs::file)),
+        ("/v1/workers", get(jobs::workers)),
     ]
 }
