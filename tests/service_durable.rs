@@ -1,6 +1,6 @@
 //! Issue 13, "State lost or resurrected": DELETE that stays deleted across restarts, jobs
 //! on a broken disk, corrupt records, no server paths in answers, retention, the
-//! archive's own record and owners of old records. Disk faults are made with a non-empty
+//! archive's manifest and owners of old records. Disk faults are made with a non-empty
 //! directory where a file must go: a rename over it fails even for root.
 
 mod common;
@@ -264,32 +264,48 @@ async fn finished_jobs_no_longer_pile_up_retention_by_age_and_bytes() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_archives_job_json_no_longer_says_running() {
-    let srv = TestServer::start("archive-record", |_| {}).await;
-    let id = post_job(&srv, json!({ "scene": small_scene(), "frames": 2 })).await;
-    assert_eq!(wait_for(&srv, &id, finished).await["state"], "done");
-    let bytes = srv
-        .get(&format!("/v1/jobs/{id}/archive.tar"))
-        .await
-        .bytes()
-        .await
-        .unwrap();
-    let mut archive = tar::Archive::new(&bytes[..]);
-    let mut record = None;
+async fn two_runs_of_one_spec_give_the_same_archive_with_a_manifest_of_its_files() {
+    let srv = TestServer::start("archive-manifest", |_| {}).await;
+    let spec = json!({ "scene": small_scene(), "frames": 2 });
+    let a = post_job(&srv, spec.clone()).await;
+    let b = post_job(&srv, spec).await;
+    let mut archives = Vec::new();
+    for id in [&a, &b] {
+        assert_eq!(wait_for(&srv, id, finished).await["state"], "done");
+        let bytes = srv
+            .get(&format!("/v1/jobs/{id}/archive.tar"))
+            .await
+            .bytes()
+            .await
+            .unwrap();
+        archives.push(bytes);
+    }
+    assert!(
+        archives[0] == archives[1],
+        "the archive depends only on the spec"
+    );
+    let mut archive = tar::Archive::new(&archives[0][..]);
+    let mut manifest = None;
+    let mut sizes = Vec::new();
     for entry in archive.entries().unwrap() {
         let mut entry = entry.unwrap();
-        if entry.path().unwrap().to_str() == Some("job.json") {
-            record = Some(serde_json::from_reader::<_, Value>(&mut entry).unwrap());
+        if entry.path().unwrap().to_str() == Some("manifest.json") {
+            manifest = Some(serde_json::from_reader::<_, Value>(&mut entry).unwrap());
+        } else {
+            sizes.push(entry.header().size().unwrap());
         }
     }
-    let record = record.expect("job.json in the archive");
-    assert_eq!(
-        (record["state"].clone(), record["archive"].clone()),
-        (json!("done"), json!(true))
-    );
-    assert_eq!(record["files"].as_array().unwrap().len(), 2);
+    let manifest = manifest.expect("manifest.json in the archive");
+    let listed: Vec<u64> = manifest["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["bytes"].as_u64().unwrap())
+        .collect();
+    assert_eq!(listed, sizes);
+    assert_eq!(manifest["spec"]["frames"], 2);
     // Served as a tar through files/ too.
-    let res = srv.get(&format!("/v1/jobs/{id}/files/archive.tar")).await;
+    let res = srv.get(&format!("/v1/jobs/{a}/files/archive.tar")).await;
     assert_eq!(res.headers()["content-type"], "application/x-tar");
     srv.stop().await;
 }

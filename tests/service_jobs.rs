@@ -73,7 +73,7 @@ async fn a_job_runs_to_completion_with_monotone_progress_and_an_archive() {
         ]
     );
 
-    // One file, then the archive with every file and the record.
+    // One file, then the archive with every file and the manifest.
     let glb = srv.get(&format!("{location}/files/frame_000006.glb")).await;
     assert_eq!(glb.headers()["content-type"], "model/gltf-binary");
     let glb = glb.bytes().await.unwrap();
@@ -97,7 +97,7 @@ async fn a_job_runs_to_completion_with_monotone_progress_and_an_archive() {
         names.push(name);
     }
     assert_eq!(names.len(), files.len() + 1);
-    assert!(names.contains(&"job.json".to_string()));
+    assert_eq!(names.last().map(String::as_str), Some("manifest.json"));
     // Files not listed are not served, whatever the name.
     for bad in ["job.json", "..%2Fjob.json", "frame_000004.glb"] {
         assert_eq!(

@@ -470,8 +470,14 @@ impl Farm {
     }
 
     /// Queues a failed or cancelled job again: tasks that finished stay done, the rest
-    /// start over with fresh attempts. 409 for a job in another state.
-    pub async fn resume(&self, id: &str, owner: &Owner) -> Result<FarmRecord, ApiError> {
+    /// get `max_attempts` more attempts (attempt numbers go on, so the history stays).
+    /// 409 for a job in another state.
+    pub async fn resume(
+        &self,
+        id: &str,
+        owner: &Owner,
+        max_attempts: u32,
+    ) -> Result<FarmRecord, ApiError> {
         let record = self.record(id, owner, false).await?;
         if !matches!(record.record.state, JobState::Failed | JobState::Cancelled) {
             return Err(ApiError::Conflict(format!(
@@ -490,7 +496,8 @@ impl Farm {
         // Ready: the first segment, a segment after a done one, a render whose segment is
         // done, the archive when all else is done. Everything else waits.
         sqlx::query(
-            "UPDATE tasks t SET attempts = 0, failed_workers = '{}', last_error = NULL, \
+            "UPDATE tasks t SET max_attempts = t.attempts + $2, failed_workers = '{}', \
+                 last_error = NULL, \
                  worker = NULL, state = CASE \
                    WHEN t.kind = 'segment' AND (t.seq = 0 OR EXISTS (SELECT 1 FROM tasks p \
                         WHERE p.job_id = t.job_id AND p.kind = 'segment' AND p.seq = t.seq - 1 \
@@ -505,6 +512,7 @@ impl Farm {
              WHERE t.job_id = $1 AND t.state <> 'done'",
         )
         .bind(id)
+        .bind(max_attempts as i32)
         .execute(&mut *tx)
         .await
         .map_err(db)?;

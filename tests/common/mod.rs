@@ -8,6 +8,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
+pub mod farm;
+
 use serde_json::Value;
 use toonwater::server::{self, Config, ServerLimits};
 

@@ -97,7 +97,7 @@ pub async fn resume(
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     if let Some(farm) = &state.farm {
-        let record = farm.resume(&id, &owner).await?;
+        let record = farm.resume(&id, &owner, state.config.max_attempts).await?;
         return Ok((StatusCode::ACCEPTED, axum::Json(record)).into_response());
     }
     let s = state.clone();
