@@ -118,6 +118,14 @@ impl TestServer {
         let v: Value = res.json().await.unwrap();
         v["id"].as_str().unwrap().to_string()
     }
+
+    /// Creates a job from `spec`, asserting 202; returns its id.
+    pub async fn create_job(&self, spec: Value) -> String {
+        let res = self.post_json("/v1/jobs", spec).await;
+        assert_eq!(res.status(), 202, "{}", res.text().await.unwrap());
+        let v: Value = res.json().await.unwrap();
+        v["id"].as_str().unwrap().to_string()
+    }
 }
 
 /// A small scene: a pool about 2,000 particles strong, quick to step.
