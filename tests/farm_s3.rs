@@ -37,13 +37,22 @@ async fn bucket(name: &str) -> String {
         .send()
         .await
         .unwrap();
-    assert!(res.status().is_success(), "cannot make bucket: {}", res.status());
+    assert!(
+        res.status().is_success(),
+        "cannot make bucket: {}",
+        res.status()
+    );
     format!("s3://{name}/farm")
 }
 
 async fn archive(srv: &TestServer, id: &str) -> Vec<u8> {
     for _ in 0..3000 {
-        let r: Value = srv.get(&format!("/v1/jobs/{id}")).await.json().await.unwrap();
+        let r: Value = srv
+            .get(&format!("/v1/jobs/{id}"))
+            .await
+            .json()
+            .await
+            .unwrap();
         match r["state"].as_str() {
             Some("done") => {
                 let res = srv.get(&format!("/v1/jobs/{id}/archive.tar")).await;
@@ -63,7 +72,12 @@ async fn an_s3_store_writes_once_and_serves_a_job_identical_to_an_embedded_run()
     let url = bucket(&format!("tw-{}", std::process::id())).await;
     let store = Store::open(&url).unwrap();
     assert!(store.put_new("probe/one", b"first".to_vec()).await.unwrap());
-    assert!(!store.put_new("probe/one", b"second".to_vec()).await.unwrap());
+    assert!(
+        !store
+            .put_new("probe/one", b"second".to_vec())
+            .await
+            .unwrap()
+    );
     assert_eq!(&store.get("probe/one").await.unwrap()[..], b"first");
     assert_eq!(store.size("probe/none").await.unwrap(), None);
     store.delete_prefix("probe/").await.unwrap();

@@ -65,7 +65,8 @@ pub async fn claim(
     lease_s: f64,
     live_s: f64,
 ) -> Result<Option<Claimed>, sqlx::Error> {
-    let mut tx = pool.begin().await?;
+    // One statement (one round trip): pick, lease, record the attempt (closing one whose
+    // lease ran out), mark the job running and the worker busy.
     let row = sqlx::query(
         "WITH next AS ( \
              SELECT t.id FROM tasks t JOIN jobs j ON j.id = t.job_id \
@@ -77,25 +78,38 @@ pub async fn claim(
                       AND w.heartbeat_at > now() - make_interval(secs => $3) \
                       AND NOT (w.id = ANY (t.failed_workers)))) \
              ORDER BY t.rank, j.seq, t.seq \
-             LIMIT 1 FOR UPDATE OF t SKIP LOCKED) \
-         UPDATE tasks t SET state = 'running', worker = $1, attempts = t.attempts + 1, \
-             failed_workers = CASE WHEN t.state = 'running' \
-                 THEN array_append(t.failed_workers, t.worker) ELSE t.failed_workers END, \
-             lease_until = now() + make_interval(secs => $2), started_at = now() \
-         FROM next WHERE t.id = next.id \
-         RETURNING t.id, t.job_id, t.kind, t.seq, t.first_frame, t.last_frame, t.attempts",
+             LIMIT 1 FOR UPDATE OF t SKIP LOCKED), \
+         claimed AS ( \
+             UPDATE tasks t SET state = 'running', worker = $1, attempts = t.attempts + 1, \
+                 failed_workers = CASE WHEN t.state = 'running' \
+                     THEN array_append(t.failed_workers, t.worker) ELSE t.failed_workers END, \
+                 lease_until = now() + make_interval(secs => $2), started_at = now() \
+             FROM next WHERE t.id = next.id \
+             RETURNING t.id, t.job_id, t.kind, t.seq, t.first_frame, t.last_frame, t.attempts), \
+         expired AS ( \
+             UPDATE attempts a SET outcome = 'expired', finished_at = now() FROM claimed c \
+             WHERE a.task_id = c.id AND a.outcome = 'running'), \
+         attempt AS ( \
+             INSERT INTO attempts (task_id, attempt, worker) \
+             SELECT id, attempts, $1 FROM claimed), \
+         job AS ( \
+             UPDATE jobs j SET state = 'running' FROM claimed c \
+             WHERE j.id = c.job_id AND j.state = 'queued'), \
+         busy AS ( \
+             UPDATE workers w SET current_task = c.id, heartbeat_at = now() FROM claimed c \
+             WHERE w.id = $1) \
+         SELECT id, job_id, kind, seq, first_frame, last_frame, attempts FROM claimed",
     )
     .bind(worker)
     .bind(lease_s)
     .bind(live_s)
-    .fetch_optional(&mut *tx)
+    .fetch_optional(pool)
     .await?;
     let Some(row) = row else {
-        tx.rollback().await?;
         return Ok(None);
     };
     let kind: String = row.get(2);
-    let claimed = Claimed {
+    Ok(Some(Claimed {
         id: row.get(0),
         job: row.get(1),
         kind: Kind::parse(&kind)
@@ -104,32 +118,7 @@ pub async fn claim(
         first: row.get::<i64, _>(4) as u64,
         last: row.get::<i64, _>(5) as u64,
         attempt: row.get(6),
-    };
-    // An earlier attempt whose lease ran out ends here.
-    sqlx::query(
-        "UPDATE attempts SET outcome = 'expired', finished_at = now() \
-         WHERE task_id = $1 AND outcome = 'running'",
-    )
-    .bind(claimed.id)
-    .execute(&mut *tx)
-    .await?;
-    sqlx::query("INSERT INTO attempts (task_id, attempt, worker) VALUES ($1, $2, $3)")
-        .bind(claimed.id)
-        .bind(claimed.attempt)
-        .bind(worker)
-        .execute(&mut *tx)
-        .await?;
-    sqlx::query("UPDATE jobs SET state = 'running' WHERE id = $1 AND state = 'queued'")
-        .bind(&claimed.job)
-        .execute(&mut *tx)
-        .await?;
-    sqlx::query("UPDATE workers SET current_task = $2, heartbeat_at = now() WHERE id = $1")
-        .bind(worker)
-        .bind(claimed.id)
-        .execute(&mut *tx)
-        .await?;
-    tx.commit().await?;
-    Ok(Some(claimed))
+    }))
 }
 
 /// Renews the lease of `task` (and the worker's heartbeat). Returns false when the task is
@@ -172,71 +161,65 @@ pub async fn complete(
     busy_s: f64,
 ) -> Result<bool, sqlx::Error> {
     let mut tx = pool.begin().await?;
-    // The job row first: completions of one job are serialised, so exactly one of them
-    // sees the last render done.
-    sqlx::query("SELECT 1 FROM jobs WHERE id = $1 FOR UPDATE")
-        .bind(&task.job)
-        .execute(&mut *tx)
-        .await?;
+    // The job row is locked first: completions of one job are serialised, so the one that
+    // finishes its last render sees every other one done (the next statement's snapshot
+    // is taken after the lock).
     let done = sqlx::query(
-        "UPDATE tasks SET state = 'done', finished_at = now(), bytes = $4, lease_until = NULL \
-         WHERE id = $1 AND attempts = $2 AND worker = $3 AND state = 'running'",
+        "WITH job AS (SELECT id FROM jobs WHERE id = $5 FOR UPDATE), \
+         done AS ( \
+             UPDATE tasks SET state = 'done', finished_at = now(), bytes = $4, \
+                 lease_until = NULL \
+             WHERE id = $1 AND attempts = $2 AND worker = $3 AND state = 'running' \
+               AND EXISTS (SELECT 1 FROM job) \
+             RETURNING id), \
+         closed AS ( \
+             UPDATE attempts SET outcome = 'done', finished_at = now() \
+             WHERE task_id = $1 AND attempt = $2 AND EXISTS (SELECT 1 FROM done)), \
+         idle AS ( \
+             UPDATE workers SET current_task = NULL, tasks_done = tasks_done + 1, \
+                 busy_s = busy_s + $6, heartbeat_at = now() \
+             WHERE id = $3 AND EXISTS (SELECT 1 FROM done)) \
+         SELECT count(*) FROM done",
     )
     .bind(task.id)
     .bind(task.attempt)
     .bind(worker)
     .bind(bytes as i64)
-    .execute(&mut *tx)
+    .bind(&task.job)
+    .bind(busy_s)
+    .fetch_one(&mut *tx)
     .await?
-    .rows_affected();
+    .get::<i64, _>(0);
     if done == 0 {
         tx.rollback().await?;
         return Ok(false);
     }
-    close_attempt(&mut tx, task.id, task.attempt, "done", None).await?;
+    // What waited on it: after a segment, its renders and the next segment; after the
+    // last segment or render, the archive; after the archive, the job.
     sqlx::query(
-        "UPDATE workers SET current_task = NULL, tasks_done = tasks_done + 1, \
-             busy_s = busy_s + $2, heartbeat_at = now() WHERE id = $1",
+        "WITH unblocked AS ( \
+             UPDATE tasks SET state = 'ready' WHERE job_id = $1 AND state = 'waiting' \
+               AND $5 = 'segment' \
+               AND ((kind = 'render' AND seq BETWEEN $2 AND $3) \
+                    OR (kind = 'segment' AND seq = $4)) \
+             RETURNING id), \
+         archive AS ( \
+             UPDATE tasks SET state = 'ready' WHERE job_id = $1 AND kind = 'archive' \
+               AND state = 'waiting' AND $5 IN ('segment', 'render') \
+               AND NOT EXISTS (SELECT 1 FROM tasks o \
+                 WHERE o.job_id = $1 AND o.kind IN ('segment', 'render') AND o.state <> 'done')), \
+         finished AS ( \
+             UPDATE jobs SET state = 'done', finished_at = now() \
+             WHERE id = $1 AND state = 'running' AND $5 = 'archive') \
+         SELECT count(*) FROM unblocked",
     )
-    .bind(worker)
-    .bind(busy_s)
+    .bind(&task.job)
+    .bind(task.first as i64)
+    .bind(task.last as i64)
+    .bind(task.seq + 1)
+    .bind(task.kind.name())
     .execute(&mut *tx)
     .await?;
-    match task.kind {
-        Kind::Segment => {
-            sqlx::query(
-                "UPDATE tasks SET state = 'ready' WHERE job_id = $1 AND state = 'waiting' \
-                   AND ((kind = 'render' AND seq BETWEEN $2 AND $3) \
-                        OR (kind = 'segment' AND seq = $4))",
-            )
-            .bind(&task.job)
-            .bind(task.first as i64)
-            .bind(task.last as i64)
-            .bind(task.seq + 1)
-            .execute(&mut *tx)
-            .await?;
-        }
-        Kind::Render | Kind::Noop => {}
-        Kind::Archive => {
-            sqlx::query(
-                "UPDATE jobs SET state = 'done', finished_at = now() \
-                 WHERE id = $1 AND state = 'running'",
-            )
-            .bind(&task.job)
-            .execute(&mut *tx)
-            .await?;
-        }
-    }
-    if matches!(task.kind, Kind::Segment | Kind::Render) {
-        sqlx::query(
-            "UPDATE tasks SET state = 'ready' WHERE job_id = $1 AND kind = 'archive' \
-               AND state = 'waiting' AND NOT EXISTS (SELECT 1 FROM tasks o \
-                 WHERE o.job_id = $1 AND o.kind IN ('segment', 'render') AND o.state <> 'done')",
-        )
-        .bind(&task.job)
-        .execute(&mut *tx)
-        .await?;
-    }
     tx.commit().await?;
     Ok(true)
 }

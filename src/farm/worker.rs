@@ -74,10 +74,16 @@ pub async fn run(
     // Live workers are those that beat within two leases.
     let live_s = opts.lease_s * 2.0;
     let mut last_beat = Instant::now();
+    let mut last_reap: Option<Instant> = None;
+    let mut jobs = JobCache::default();
     while !stopping.load(Ordering::Relaxed) {
-        queue::reap(&farm.pool).await?;
+        // Expired last attempts are rare: looking for them once a second is enough.
+        if last_reap.is_none_or(|t| t.elapsed() > Duration::from_secs(1)) {
+            queue::reap(&farm.pool).await?;
+            last_reap = Some(Instant::now());
+        }
         match queue::claim(&farm.pool, &opts.name, opts.lease_s, live_s).await? {
-            Some(task) => work(&farm, &opts, &task).await?,
+            Some(task) => work(&farm, &opts, &task, &mut jobs).await?,
             None => {
                 if last_beat.elapsed() > Duration::from_secs(1) {
                     sqlx::query("UPDATE workers SET heartbeat_at = now() WHERE id = $1")
@@ -99,9 +105,14 @@ pub async fn run(
 }
 
 /// Runs one claimed task to its recorded outcome.
-async fn work(farm: &Farm, opts: &WorkerOptions, task: &Claimed) -> Result<(), sqlx::Error> {
+async fn work(
+    farm: &Farm,
+    opts: &WorkerOptions,
+    task: &Claimed,
+    jobs: &mut JobCache,
+) -> Result<(), sqlx::Error> {
     let started = Instant::now();
-    let job = match job_input(farm, &task.job).await {
+    let job = match jobs.get(farm, &task.job).await {
         Ok(job) => job,
         Err(e) => {
             return queue::fail(&farm.pool, &opts.name, task, &e).await;
@@ -151,6 +162,27 @@ async fn work(farm: &Farm, opts: &WorkerOptions, task: &Claimed) -> Result<(), s
         }
     }
     Ok(())
+}
+
+/// The specs of the last few jobs this worker ran: a spec never changes once stored, and
+/// a worker takes many tasks of one job in a row.
+#[derive(Default)]
+struct JobCache(Vec<JobInput>);
+
+impl JobCache {
+    const KEEP: usize = 8;
+
+    async fn get(&mut self, farm: &Farm, id: &str) -> Result<JobInput, String> {
+        if let Some(job) = self.0.iter().find(|j| j.id == id) {
+            return Ok(job.clone());
+        }
+        let job = job_input(farm, id).await?;
+        if self.0.len() == Self::KEEP {
+            self.0.remove(0);
+        }
+        self.0.push(job.clone());
+        Ok(job)
+    }
 }
 
 async fn job_input(farm: &Farm, id: &str) -> Result<JobInput, String> {
