@@ -281,6 +281,35 @@ paths:
         "404": { $ref: "#/components/responses/NotFound" }
         "401": { $ref: "#/components/responses/Unauthorized" }
         "429": { $ref: "#/components/responses/TooMany" }
+  /v1/sessions/{id}/checkpoint:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    post:
+      operationId: checkpointSession
+      summary: Store the current frame's full state as the session's latest checkpoint (distributed mode).
+      description: >-
+        The checkpoint goes to the object store and becomes the session's latest: when this
+        node (`--node-name`) starts again it restores the session under its id at that
+        frame, and `POST /v1/sessions` with `{"checkpoint": ID}` starts a new session from
+        it on any node. Stepping on from a checkpoint gives the same bytes as never
+        stopping. 409 on a server without `--database-url` and `--store-url`. No body.
+      responses:
+        "201":
+          description: Stored.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [session, frame, checkpoint, bytes]
+                properties:
+                  session: { type: string }
+                  frame: { type: integer }
+                  checkpoint: { type: string, description: Its key in the store. }
+                  bytes: { type: integer }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { $ref: "#/components/responses/Conflict" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooMany" }
   /v1/sessions/{id}/particles:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -420,6 +449,20 @@ paths:
     post:
       operationId: createJob
       summary: Queue a scripted job that simulates a scene and writes its frames.
+      description: >-
+        In the distributed mode (`--database-url`, `--store-url`) the job is stored as
+        tasks (simulation segments, one render per written frame, the archive) that
+        `toonwater worker` processes run; an `Idempotency-Key` makes a retried request
+        safe.
+      parameters:
+        - name: Idempotency-Key
+          in: header
+          required: false
+          description: >-
+            Distributed mode only (422 otherwise). The same key and the same body return
+            the job the first request made (with `Idempotent-Replayed: true`); the same key
+            with another body is 409. 1 to 255 ASCII characters, per owner.
+          schema: { type: string, minLength: 1, maxLength: 255 }
       requestBody:
         required: true
         content:
@@ -432,6 +475,9 @@ paths:
             Location:
               description: Path of the new job.
               schema: { type: string }
+            Idempotent-Replayed:
+              description: "`true` when an earlier request with this `Idempotency-Key` made the job."
+              schema: { type: string, enum: ["true"] }
           content:
             application/json:
               schema: { $ref: "#/components/schemas/Job" }
@@ -448,6 +494,7 @@ paths:
         "400": { $ref: "#/components/responses/InvalidJson" }
         "413": { $ref: "#/components/responses/TooLarge" }
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "409": { $ref: "#/components/responses/Conflict" }
         "422": { $ref: "#/components/responses/Invalid" }
         "429": { $ref: "#/components/responses/TooMany" }
         "401": { $ref: "#/components/responses/Unauthorized" }
@@ -518,7 +565,11 @@ paths:
       - $ref: "#/components/parameters/JobId"
     get:
       operationId: jobArchive
-      summary: Every file the job wrote and its `job.json`, as one tar, once it is done.
+      summary: Every file the job wrote and a `manifest.json`, as one tar, once it is done.
+      description: >-
+        The files in frame order, then `manifest.json` (`format`, the job's `spec`, and each
+        file's `name`, `bytes` and `sha256`). Headers are fixed (mode 0644, owner 0, time
+        0), so the same spec gives the same bytes on either backend and any machine.
       responses:
         "200":
           description: A POSIX tar archive.
@@ -548,6 +599,27 @@ paths:
             image/png:
               schema: { type: string, contentMediaType: image/png }
         "404": { $ref: "#/components/responses/NotFound" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+  /v1/workers:
+    get:
+      operationId: listWorkers
+      summary: The distributed mode's workers, with heartbeat age, the task in hand and rate.
+      description: >-
+        An empty list with `mode: embedded` on a server that runs jobs itself. Only an admin
+        (or the loopback operator) sees which job a worker's task belongs to.
+      responses:
+        "200":
+          description: Every worker that registered, most recently started first.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [mode, workers]
+                properties:
+                  mode: { type: string, enum: [embedded, distributed] }
+                  workers:
+                    type: array
+                    items: { $ref: "#/components/schemas/Worker" }
         "401": { $ref: "#/components/responses/Unauthorized" }
 components:
   securitySchemes:
@@ -735,8 +807,11 @@ components:
     CreateSession:
       type: object
       additionalProperties: false
-      description: Exactly one of `preset` and `scene`.
+      description: Exactly one of `preset`, `scene` and `checkpoint`.
       properties:
+        checkpoint:
+          type: string
+          description: "Distributed mode: a session id whose latest checkpoint the new session starts from (alone: the checkpoint holds its scene)."
         preset:
           type: string
           description: A preset name, or `scaled_dam_break:N` for the benchmark dam break of about N particles (100 ≤ N ≤ 10⁷).
@@ -838,3 +913,53 @@ components:
         resumes: { type: integer, description: How many times it was resumed. }
         bytes: { type: integer, description: "Bytes of its files on disk, counted against `owner_max_stored_bytes` and `--job-max-bytes`." }
         spec: { $ref: "#/components/schemas/JobSpec" }
+        progress:
+          description: Distributed mode only.
+          type: object
+          required: [segments_done, segments_total, renders_done, renders_total, running, failed_attempts]
+          properties:
+            segments_done: { type: integer }
+            segments_total: { type: integer }
+            renders_done: { type: integer }
+            renders_total: { type: integer }
+            running: { type: integer, description: Tasks running now. }
+            failed_attempts: { type: integer, description: Attempts that failed or whose lease ran out. }
+        tasks:
+          description: Distributed mode, `GET /v1/jobs/{id}` only: every task in plan order.
+          type: array
+          items: { $ref: "#/components/schemas/Task" }
+    Task:
+      type: object
+      required: [id, kind, first_frame, last_frame, state, attempts, failed_workers]
+      properties:
+        id: { type: integer }
+        kind: { type: string, enum: [segment, render, archive, noop] }
+        first_frame: { type: integer }
+        last_frame: { type: integer }
+        state: { type: string, enum: [waiting, ready, running, done, failed, cancelled] }
+        attempts: { type: integer }
+        worker: { type: [string, "null"], description: The worker of the latest attempt. }
+        failed_workers: { type: array, items: { type: string }, description: Workers whose attempt failed or whose lease ran out. }
+        last_error: { type: [string, "null"] }
+        seconds: { type: [number, "null"], description: Seconds the latest attempt took or has taken so far. }
+    Worker:
+      type: object
+      required: [id, host, pid, state, heartbeat_age_s, uptime_s, tasks_done, tasks_per_minute, busy_s]
+      properties:
+        id: { type: string }
+        host: { type: string }
+        pid: { type: integer }
+        state: { type: string, enum: [live, silent, stopped], description: "`silent`: no heartbeat for 10 s (killed, stalled or cut off)." }
+        heartbeat_age_s: { type: number }
+        uptime_s: { type: number }
+        current_task:
+          type: [object, "null"]
+          properties:
+            id: { type: integer }
+            job: { type: [string, "null"] }
+            kind: { type: string }
+            first_frame: { type: integer }
+            last_frame: { type: integer }
+        tasks_done: { type: integer }
+        tasks_per_minute: { type: number, description: Tasks finished in the last 60 s. }
+        busy_s: { type: number }

@@ -182,13 +182,13 @@ def _share_material(meshes):
 
 
 def _safe_extract(archive, into):
-    """Extracts the .glb files and job.json of a job archive (plain files only)."""
+    """Extracts the .glb files and the manifest of a job archive (plain files only)."""
     with tarfile.open(archive) as tar:
         for member in tar.getmembers():
             base = os.path.basename(member.name)
             if not member.isfile() or base != member.name:
                 continue
-            if not (base.endswith(".glb") or base == "job.json"):
+            if not (base.endswith(".glb") or base in ("manifest.json", "job.json")):
                 continue
             src = tar.extractfile(member)
             with open(os.path.join(into, base), "wb") as dst:
@@ -222,11 +222,14 @@ def find_sequence(path):
     if any(n is None for n, _ in frames):
         frames = [(i, f) for i, (_, f) in enumerate(sorted(frames, key=lambda t: t[1]))]
     frames.sort()
+    # An archive's manifest.json and a job folder's job.json both carry the job's spec.
     record = None
-    job_json = os.path.join(folder, "job.json")
-    if os.path.isfile(job_json):
-        with open(job_json, encoding="utf-8") as f:
-            record = json.load(f)
+    for name in ("manifest.json", "job.json"):
+        described = os.path.join(folder, name)
+        if os.path.isfile(described):
+            with open(described, encoding="utf-8") as f:
+                record = json.load(f)
+            break
     return folder, frames, record, scratch
 
 
@@ -268,7 +271,7 @@ def job_frame_dt(record, server=None):
             return float(dt), f"preset {preset}"
     if spec.get("scene") is not None:
         return DEFAULT_FRAME_DT, "the scene default"
-    return DEFAULT_FRAME_DT, "the scene default (no job.json, or its preset could not be resolved)"
+    return DEFAULT_FRAME_DT, "the scene default (no job spec, or its preset could not be resolved)"
 
 
 def set_scene_rate(scene, frames_per_second):

@@ -19,6 +19,7 @@ pub mod jobs;
 pub mod plan;
 pub mod queue;
 pub mod schema;
+pub mod sessions;
 pub mod state;
 pub mod store;
 pub mod worker;

@@ -66,7 +66,7 @@ pub struct Planned {
 
 /// The frames a job writes outputs for: every `every`-th of `1..=frames`.
 pub fn written_frames(spec: &JobSpec) -> impl Iterator<Item = u64> + '_ {
-    (1..=spec.frames).filter(move |f| f % spec.every == 0)
+    (1..=spec.frames).filter(move |f| f.is_multiple_of(spec.every))
 }
 
 /// The output files of frame `frame`, in the order the local backend lists them.
@@ -120,7 +120,7 @@ pub fn plan(spec: &JobSpec, segment_frames: u64) -> Vec<Planned> {
 
 /// Whether a segment ending at `last` writes the checkpoint of `frame` (in it).
 pub fn checkpointed(spec: &JobSpec, frame: u64, last: u64) -> bool {
-    frame % spec.every == 0 || frame == last
+    frame.is_multiple_of(spec.every) || frame == last
 }
 
 /// Store key of a job's checkpoint after `frame` frames.

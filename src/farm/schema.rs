@@ -76,6 +76,7 @@ CREATE TABLE IF NOT EXISTS workers (
 CREATE TABLE IF NOT EXISTS sessions (
     id          text PRIMARY KEY,
     owner       text NOT NULL,
+    node        text NOT NULL,
     frame       bigint NOT NULL,
     checkpoint  text NOT NULL,
     saved_at    timestamptz NOT NULL DEFAULT now()

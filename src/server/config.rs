@@ -89,6 +89,10 @@ pub struct Config {
     #[arg(long, env = "TOONWATER_SEGMENT_FRAMES", default_value_t = DEFAULT_SEGMENT_FRAMES,
         value_parser = clap::value_parser!(u64).range(1..=10_000))]
     pub segment_frames: u64,
+    /// This API node's name in the distributed mode: the sessions it checkpoints are its
+    /// own, and it restores them when it starts again (default: the host name).
+    #[arg(long, env = "TOONWATER_NODE_NAME")]
+    pub node_name: Option<String>,
     /// Attempts per task of a distributed job before the job fails.
     #[arg(long, env = "TOONWATER_MAX_ATTEMPTS", default_value_t = DEFAULT_MAX_ATTEMPTS,
         value_parser = clap::value_parser!(u32).range(1..=100))]
@@ -292,6 +296,7 @@ impl Default for Config {
             retention: Retention::default(),
             farm: crate::farm::FarmConfig::default(),
             segment_frames: DEFAULT_SEGMENT_FRAMES,
+            node_name: None,
             max_attempts: DEFAULT_MAX_ATTEMPTS,
         }
     }

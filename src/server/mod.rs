@@ -88,6 +88,8 @@ pub struct Inner {
     /// The distributed mode's database and store: when set, jobs live there and workers
     /// run them (`jobs` stays empty).
     pub farm: Option<crate::farm::Farm>,
+    /// This node's name (`--node-name`, default the host name).
+    pub node: String,
     /// The CPU pool.
     pub compute: Compute,
     /// Encoded meshes and frames of every session, under `max_cache_bytes`.
@@ -142,6 +144,10 @@ pub fn state_with_farm(
         metrics: Metrics::default(),
         jobs,
         farm,
+        node: config
+            .node_name
+            .clone()
+            .unwrap_or_else(crate::farm::worker::host),
         shutdown,
         config,
     });
@@ -192,6 +198,52 @@ pub fn app(state: AppState) -> Router {
         // Outermost: every response, and every log line of the request, has the id.
         .layer(axum::middleware::from_fn(request_id::middleware))
         .with_state(state)
+}
+
+/// In the distributed mode, brings back the sessions this node checkpointed before it
+/// stopped, each at its latest checkpoint and under its id; one that cannot be restored is
+/// logged and skipped.
+async fn restore_sessions(state: &AppState) {
+    let Some(farm) = &state.farm else { return };
+    let rows = match farm.node_sessions(&state.node).await {
+        Ok(rows) => rows,
+        Err(e) => {
+            tracing::error!(error = %e.detail(), "cannot list this node's sessions");
+            return;
+        }
+    };
+    for row in rows {
+        let bytes = match farm.store.get(&row.checkpoint).await {
+            Ok(b) => b,
+            Err(e) => {
+                tracing::warn!(session = %row.id, error = %e, "cannot read its checkpoint");
+                continue;
+            }
+        };
+        let s = state.clone();
+        let (id, owner) = (row.id.clone(), row.owner.clone());
+        let restored = state
+            .compute
+            .run(move || {
+                let limits = s.config.limits.scene_limits();
+                let sim = crate::farm::state::load(&bytes, &limits).map_err(ApiError::Conflict)?;
+                let owner = if owner == owner::ANONYMOUS {
+                    owner::Owner::local()
+                } else {
+                    owner::Owner::new(owner.into(), owner::Role::User)
+                };
+                s.sessions.restore_blocking(sim, Some(id), &owner)
+            })
+            .await;
+        match restored {
+            Ok(session) => {
+                tracing::info!(session = %session.id, frame = session.status().frame, "session restored")
+            }
+            Err(e) => {
+                tracing::warn!(session = %row.id, error = %e.detail(), "cannot restore session")
+            }
+        }
+    }
 }
 
 /// Counts requests and error responses for `/metrics`.
@@ -251,6 +303,7 @@ pub async fn run(
         tracing::info!("distributed mode: jobs go to the database, workers run them");
     }
     let state = state_with_farm(config, farm, rx)?;
+    restore_sessions(&state).await;
     let app = app(state.clone());
     tokio::spawn(retention::periodically(state.clone()));
     tracing::info!(%addr, "serving");

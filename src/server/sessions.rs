@@ -182,6 +182,14 @@ impl Session {
         snap
     }
 
+    /// The checkpoint of the current frame and its number. Blocking (it waits for a step
+    /// to finish): call it on the compute pool.
+    pub fn checkpoint_blocking(&self) -> Result<(u64, Vec<u8>), ApiError> {
+        let sim = lock(&self.sim);
+        let bytes = crate::farm::state::save(&sim).map_err(ApiError::Conflict)?;
+        Ok((sim.frame(), bytes))
+    }
+
     /// Whether a WebSocket client is watching: its work is then interactive (see
     /// [`super::compute::Priority`]).
     pub fn watched(&self) -> bool {
@@ -294,9 +302,51 @@ impl Sessions {
         // Check the limits before the (possibly large) allocation, again after it under the
         // lock so that concurrent creations cannot both pass.
         self.admit(max_particles, owner)?;
+        self.insert(Simulation::new(valid), max_particles, None, owner)
+    }
+
+    /// A session of a simulation restored from a checkpoint (its scene was validated when
+    /// it was first made, and again as the checkpoint was read): under the same limits
+    /// as a new one. With `id`, the session keeps that id (a restart restoring it).
+    pub fn restore_blocking(
+        &self,
+        sim: Simulation,
+        id: Option<String>,
+        owner: &Owner,
+    ) -> Result<Arc<Session>, ApiError> {
+        let valid = validate(sim.scene(), &self.limits.scene_limits())
+            .map_err(|e| ApiError::from_scene("checkpoint.scene", e))?;
+        let max_particles = valid.max_particles;
+        check_step_work(
+            &self.limits,
+            max_particles,
+            sim.scene().solver.max_substeps,
+            1,
+        )
+        .map_err(|e| e.on_field("checkpoint.scene.solver.max_substeps"))?;
+        if let Some(id) = &id
+            && lock(&self.map).contains_key(id)
+        {
+            return Err(ApiError::Conflict(format!(
+                "session `{id}` is live already"
+            )));
+        }
+        self.insert(sim, max_particles, id, owner)
+    }
+
+    fn insert(
+        &self,
+        sim: Simulation,
+        max_particles: usize,
+        id: Option<String>,
+        owner: &Owner,
+    ) -> Result<Arc<Session>, ApiError> {
+        let scene = sim.scene().clone();
         let frame_dt = scene.solver.frame_dt;
-        let sim = Simulation::new(valid);
-        let id = ids::random_id('s')?;
+        let id = match id {
+            Some(id) => id,
+            None => ids::random_id('s')?,
+        };
         let mut map = lock(&self.map);
         self.admit_locked(&map, max_particles, owner)?;
         let status = SessionStatus {

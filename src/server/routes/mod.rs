@@ -29,6 +29,7 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/sessions/{id}/step", post(sessions::step)),
         ("/v1/sessions/{id}/run", post(sessions::run)),
         ("/v1/sessions/{id}/pause", post(sessions::pause)),
+        ("/v1/sessions/{id}/checkpoint", post(sessions::checkpoint)),
         ("/v1/sessions/{id}/particles", get(outputs::particles)),
         ("/v1/sessions/{id}/mesh.glb", get(outputs::mesh)),
         ("/v1/sessions/{id}/frame.png", get(outputs::frame)),

@@ -32,6 +32,10 @@ pub struct CreateSession {
     /// Merged into the preset or scene: objects merge key by key, anything else replaces.
     #[serde(default, deserialize_with = "crate::server::extract::not_null")]
     pub overrides: Option<Value>,
+    /// A session id whose latest checkpoint (`POST /v1/sessions/{id}/checkpoint`) the new
+    /// session starts from, on this node or any other (distributed mode only).
+    #[serde(default, deserialize_with = "crate::server::extract::not_null")]
+    pub checkpoint: Option<String>,
 }
 
 /// `POST /v1/sessions` → 201, `Location` and the status.
@@ -40,16 +44,42 @@ pub async fn create(
     owner: Owner,
     ApiJson(body): ApiJson<CreateSession>,
 ) -> Result<Response, ApiError> {
-    let (scene, prefix) = resolve_scene(
-        body.preset.as_deref(),
-        body.scene.as_ref(),
-        body.overrides.as_ref(),
-    )?;
-    let sessions = state.clone();
-    let session = state
-        .compute
-        .run(move || sessions.sessions.create_blocking(scene, prefix, &owner))
-        .await?;
+    let session = if let Some(from) = body.checkpoint {
+        if body.preset.is_some() || body.scene.is_some() || body.overrides.is_some() {
+            return Err(ApiError::field(
+                "checkpoint",
+                "give `checkpoint` alone: the checkpoint holds its scene",
+            ));
+        }
+        let Some(farm) = &state.farm else {
+            return Err(ApiError::field(
+                "checkpoint",
+                "session checkpoints live in the distributed mode's store (--store-url, \
+                 --database-url)",
+            ));
+        };
+        let bytes = farm.session_checkpoint(&from, &owner).await?;
+        let s = state.clone();
+        state
+            .compute
+            .run(move || {
+                let sim = crate::farm::state::load(&bytes, &s.config.limits.scene_limits())
+                    .map_err(|e| ApiError::field("checkpoint", e))?;
+                s.sessions.restore_blocking(sim, None, &owner)
+            })
+            .await?
+    } else {
+        let (scene, prefix) = resolve_scene(
+            body.preset.as_deref(),
+            body.scene.as_ref(),
+            body.overrides.as_ref(),
+        )?;
+        let sessions = state.clone();
+        state
+            .compute
+            .run(move || sessions.sessions.create_blocking(scene, prefix, &owner))
+            .await?
+    };
     state.metrics.sessions_created.inc();
     let location = format!("/v1/sessions/{}", session.id);
     Ok((
@@ -87,7 +117,33 @@ pub async fn remove(
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     state.remove_session(&id, &owner)?;
+    if let Some(farm) = &state.farm {
+        farm.forget_session(&id).await?;
+    }
     Ok(StatusCode::NO_CONTENT)
+}
+
+/// `POST /v1/sessions/{id}/checkpoint` → 201: the current frame's checkpoint, stored as
+/// the session's latest (distributed mode; 409 otherwise).
+pub async fn checkpoint(
+    State(state): State<AppState>,
+    owner: Owner,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let session = state.sessions.get(&id, &owner)?;
+    let Some(farm) = &state.farm else {
+        return Err(ApiError::Conflict(
+            "session checkpoints live in the distributed mode's store; start the server \
+             with --database-url and --store-url"
+                .into(),
+        ));
+    };
+    let s = session.clone();
+    let (frame, bytes) = state.compute.run(move || s.checkpoint_blocking()).await?;
+    let saved = farm
+        .save_session(&session.id, &session.owner, &state.node, frame, bytes)
+        .await?;
+    Ok((StatusCode::CREATED, axum::Json(saved)).into_response())
 }
 
 /// Body of `POST /v1/sessions/{id}/step`.

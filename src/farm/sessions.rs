@@ -1,0 +1,126 @@
+//! Sessions beyond one node: a session's checkpoint in the store and its row in the
+//! database (owner, the node that serves it, the latest checkpoint), so a new session can
+//! start from it on any node and a restarted node restores its own.
+
+use sqlx::Row;
+
+use super::Farm;
+use crate::server::error::ApiError;
+use crate::server::owner::Owner;
+
+/// A saved session checkpoint.
+#[derive(Debug, serde::Serialize)]
+pub struct Saved {
+    /// The session.
+    pub session: String,
+    /// The frame it holds.
+    pub frame: u64,
+    /// Its key in the store.
+    pub checkpoint: String,
+    /// Its size, bytes.
+    pub bytes: u64,
+}
+
+/// A session a node serves, as its row says.
+#[derive(Debug)]
+pub struct NodeSession {
+    /// Session id.
+    pub id: String,
+    /// Owner name.
+    pub owner: String,
+    /// Latest checkpoint's key.
+    pub checkpoint: String,
+}
+
+fn db(e: sqlx::Error) -> ApiError {
+    ApiError::Internal(format!("database: {e}"))
+}
+
+fn store(e: super::store::StoreError) -> ApiError {
+    ApiError::Internal(e.to_string())
+}
+
+impl Farm {
+    /// Stores `bytes` as session `id`'s checkpoint of `frame` and makes it the latest.
+    pub async fn save_session(
+        &self,
+        id: &str,
+        owner: &str,
+        node: &str,
+        frame: u64,
+        bytes: Vec<u8>,
+    ) -> Result<Saved, ApiError> {
+        let key = format!("sessions/{id}/{frame:06}.ckpt");
+        let size = bytes.len() as u64;
+        self.store.put_new(&key, bytes).await.map_err(store)?;
+        sqlx::query(
+            "INSERT INTO sessions (id, owner, node, frame, checkpoint) VALUES ($1, $2, $3, $4, $5) \
+             ON CONFLICT (id) DO UPDATE SET node = $3, frame = $4, checkpoint = $5, \
+                 saved_at = now()",
+        )
+        .bind(id)
+        .bind(owner)
+        .bind(node)
+        .bind(frame as i64)
+        .bind(&key)
+        .execute(&self.pool)
+        .await
+        .map_err(db)?;
+        Ok(Saved {
+            session: id.to_owned(),
+            frame,
+            checkpoint: key,
+            bytes: size,
+        })
+    }
+
+    /// The latest checkpoint of session `id`, if `owner` sees it (404 otherwise).
+    pub async fn session_checkpoint(&self, id: &str, owner: &Owner) -> Result<Vec<u8>, ApiError> {
+        let row = sqlx::query("SELECT owner, checkpoint FROM sessions WHERE id = $1")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await
+            .map_err(db)?
+            .filter(|r| owner.sees(r.get::<&str, _>(0)))
+            .ok_or_else(|| {
+                ApiError::field(
+                    "checkpoint",
+                    format!("no checkpoint of session `{id}`: POST /v1/sessions/{id}/checkpoint makes one"),
+                )
+            })?;
+        let key: String = row.get(1);
+        Ok(self.store.get(&key).await.map_err(store)?.to_vec())
+    }
+
+    /// The sessions `node` served when it last checkpointed them.
+    pub async fn node_sessions(&self, node: &str) -> Result<Vec<NodeSession>, ApiError> {
+        let rows = sqlx::query(
+            "SELECT id, owner, checkpoint FROM sessions WHERE node = $1 ORDER BY saved_at",
+        )
+        .bind(node)
+        .fetch_all(&self.pool)
+        .await
+        .map_err(db)?;
+        Ok(rows
+            .into_iter()
+            .map(|r| NodeSession {
+                id: r.get(0),
+                owner: r.get(1),
+                checkpoint: r.get(2),
+            })
+            .collect())
+    }
+
+    /// Forgets session `id`: its row and its checkpoints.
+    pub async fn forget_session(&self, id: &str) -> Result<(), ApiError> {
+        sqlx::query("DELETE FROM sessions WHERE id = $1")
+            .bind(id)
+            .execute(&self.pool)
+            .await
+            .map_err(db)?;
+        self.store
+            .delete_prefix(&format!("sessions/{id}/"))
+            .await
+            .map_err(store)
+    }
+}
