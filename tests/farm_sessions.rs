@@ -111,6 +111,32 @@ async fn a_checkpointed_session_survives_its_node_and_moves_to_another_byte_iden
         particles(&n2, &moved).await == at8,
         "moved session steps to the same bytes"
     );
+    // A request for `id` that reaches n2 (as when a proxy's hash ring moves it there)
+    // adopts it from its latest checkpoint, under its id.
+    let adopted: Value = n2
+        .get(&format!("/v1/sessions/{id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(
+        (adopted["id"].as_str(), adopted["frame"].as_u64()),
+        (Some(id.as_str()), Some(5))
+    );
+    step(&n2, &id, 3).await;
+    assert!(
+        particles(&n2, &id).await == at8,
+        "adopted session steps to the same bytes"
+    );
+    // A session never checkpointed by hand has its first checkpoint from creation.
+    let fresh = n1.create(json!({ "preset": "drop" })).await;
+    let far: Value = n2
+        .get(&format!("/v1/sessions/{fresh}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(far["frame"], 0, "{far}");
     // Bad input names the field.
     let res = n2
         .post_json("/v1/sessions", json!({ "checkpoint": "snope" }))
@@ -130,6 +156,8 @@ async fn a_checkpointed_session_survives_its_node_and_moves_to_another_byte_iden
     n1.stop().await;
     let n1 = node(&db, &dir, "n1").await;
     assert_eq!(n1.get(&format!("/v1/sessions/{id}")).await.status(), 404);
+    // n2 still holds the copy it adopted; its row is gone, so a restart forgets it.
+    assert_eq!(n2.get(&format!("/v1/sessions/{id}")).await.status(), 200);
     n1.stop().await;
     n2.stop().await;
     db.drop_db().await;

@@ -92,6 +92,46 @@ impl Farm {
         Ok(self.store.get(&key).await.map_err(store)?.to_vec())
     }
 
+    /// Session `id`'s owner, frame and latest checkpoint, if it has one and `owner` sees
+    /// it.
+    pub async fn adoptable(
+        &self,
+        id: &str,
+        owner: &Owner,
+    ) -> Result<Option<(String, u64, Vec<u8>)>, ApiError> {
+        let row = sqlx::query("SELECT owner, frame, checkpoint FROM sessions WHERE id = $1")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await
+            .map_err(db)?
+            .filter(|r| owner.sees(r.get::<&str, _>(0)));
+        let Some(row) = row else { return Ok(None) };
+        let key: String = row.get(2);
+        let bytes = self.store.get(&key).await.map_err(store)?.to_vec();
+        Ok(Some((row.get(0), row.get::<i64, _>(1) as u64, bytes)))
+    }
+
+    /// Whether session `id` has a row `owner` sees.
+    pub async fn has_session(&self, id: &str, owner: &Owner) -> Result<bool, ApiError> {
+        let found: Option<String> = sqlx::query_scalar("SELECT owner FROM sessions WHERE id = $1")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await
+            .map_err(db)?;
+        Ok(found.is_some_and(|o| owner.sees(&o)))
+    }
+
+    /// Records that `node` serves session `id` now.
+    pub async fn claim_session(&self, id: &str, node: &str) -> Result<(), ApiError> {
+        sqlx::query("UPDATE sessions SET node = $2 WHERE id = $1")
+            .bind(id)
+            .bind(node)
+            .execute(&self.pool)
+            .await
+            .map_err(db)?;
+        Ok(())
+    }
+
     /// The sessions `node` served when it last checkpointed them.
     pub async fn node_sessions(&self, node: &str) -> Result<Vec<NodeSession>, ApiError> {
         let rows = sqlx::query(

@@ -103,6 +103,51 @@ pub struct Inner {
 }
 
 impl Inner {
+    /// The session `id` if `owner` sees it. In the distributed mode a session this node
+    /// does not hold but whose checkpoint is in the store is adopted: restored here under
+    /// its id at its latest checkpoint, and recorded as this node's. A proxy that hashes
+    /// on the session id thus moves sessions with its ring (docs/deployment.md).
+    pub async fn session(
+        self: &Arc<Self>,
+        id: &str,
+        owner: &owner::Owner,
+    ) -> Result<Arc<sessions::Session>, ApiError> {
+        let missing = match self.sessions.get(id, owner) {
+            Ok(s) => return Ok(s),
+            Err(e) => e,
+        };
+        let Some(farm) = &self.farm else {
+            return Err(missing);
+        };
+        let Some((row_owner, frame, bytes)) = farm.adoptable(id, owner).await? else {
+            return Err(missing);
+        };
+        let state = self.clone();
+        let id2 = id.to_owned();
+        let restored = self
+            .compute
+            .run(move || {
+                let limits = state.config.limits.scene_limits();
+                let sim = crate::farm::state::load(&bytes, &limits).map_err(ApiError::Conflict)?;
+                state.sessions.restore_blocking(
+                    sim,
+                    Some(id2),
+                    &owner::Owner::of_record(&row_owner),
+                )
+            })
+            .await;
+        match restored {
+            Ok(session) => {
+                farm.claim_session(id, &self.node).await?;
+                tracing::info!(session = %id, frame, "session adopted from its checkpoint");
+                Ok(session)
+            }
+            // Another request adopted it first.
+            Err(ApiError::Conflict(_)) => self.sessions.get(id, owner),
+            Err(e) => Err(e),
+        }
+    }
+
     /// Deletes session `id` if `owner` sees it (404 otherwise) and drops its cached
     /// outputs: the cache budget is server-wide, so a gone session must not hold it.
     pub fn remove_session(&self, id: &str, owner: &owner::Owner) -> Result<(), ApiError> {
@@ -227,12 +272,8 @@ async fn restore_sessions(state: &AppState) {
             .run(move || {
                 let limits = s.config.limits.scene_limits();
                 let sim = crate::farm::state::load(&bytes, &limits).map_err(ApiError::Conflict)?;
-                let owner = if owner == owner::ANONYMOUS {
-                    owner::Owner::local()
-                } else {
-                    owner::Owner::new(owner.into(), owner::Role::User)
-                };
-                s.sessions.restore_blocking(sim, Some(id), &owner)
+                s.sessions
+                    .restore_blocking(sim, Some(id), &owner::Owner::of_record(&owner))
             })
             .await;
         match restored {

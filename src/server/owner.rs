@@ -41,6 +41,16 @@ impl Owner {
         }
     }
 
+    /// The owner a stored record names (a restored session's): the loopback operator for
+    /// `anonymous`, else a user (quotas bind it as they bound its token).
+    pub fn of_record(name: &str) -> Self {
+        if name == ANONYMOUS {
+            Owner::local()
+        } else {
+            Owner::new(name.into(), Role::User)
+        }
+    }
+
     /// The owner a valid token names.
     pub fn new(name: Arc<str>, role: Role) -> Self {
         Owner {

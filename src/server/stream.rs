@@ -117,7 +117,7 @@ pub async fn upgrade(
     ApiQuery(q): ApiQuery<StreamQuery>,
     ws: WebSocketUpgrade,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     let kind = q.kind.unwrap_or_default();
     let every = q.every.unwrap_or(1);
     if !(1..=1000).contains(&every) {

@@ -51,7 +51,7 @@ pub async fn particles(
     Path(id): Path<String>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     let binary = wants_binary(&headers)?;
     let snap = snapshot(&session, &state.compute).await?;
     let frame = frame_header(snap.frame);
@@ -89,7 +89,7 @@ pub async fn mesh(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<MeshQuery>,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     let (frame, glb) = mesh_glb(&state, &session, &q).await?;
     state.metrics.meshes.inc();
     Ok((
@@ -112,7 +112,7 @@ pub async fn frame(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<FrameQuery>,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     let params = q.check(state.config.limits.max_image_pixels)?;
     let (frame, png) = frame_png(&state, &session, params).await?;
     Ok((

@@ -80,6 +80,13 @@ pub async fn create(
             .run(move || sessions.sessions.create_blocking(scene, prefix, &owner))
             .await?
     };
+    if let Some(farm) = &state.farm {
+        // Its first checkpoint, so that any node can adopt it from the start.
+        let s = session.clone();
+        let (frame, bytes) = state.compute.run(move || s.checkpoint_blocking()).await?;
+        farm.save_session(&session.id, &session.owner, &state.node, frame, bytes)
+            .await?;
+    }
     state.metrics.sessions_created.inc();
     let location = format!("/v1/sessions/{}", session.id);
     Ok((
@@ -107,7 +114,7 @@ pub async fn show(
     owner: Owner,
     Path(id): Path<String>,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    Ok(axum::Json(state.sessions.get(&id, &owner)?.status()))
+    Ok(axum::Json(state.session(&id, &owner).await?.status()))
 }
 
 /// `DELETE /v1/sessions/{id}` → 204.
@@ -116,10 +123,16 @@ pub async fn remove(
     owner: Owner,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
-    state.remove_session(&id, &owner)?;
+    let removed = state.remove_session(&id, &owner);
     if let Some(farm) = &state.farm {
-        farm.forget_session(&id).await?;
+        // A session another node holds (or held) is forgotten everywhere: its row and
+        // checkpoints go, so no node restores or adopts it again.
+        if removed.is_ok() || farm.has_session(&id, &owner).await? {
+            farm.forget_session(&id).await?;
+            return Ok(StatusCode::NO_CONTENT);
+        }
     }
+    removed?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -130,7 +143,7 @@ pub async fn checkpoint(
     owner: Owner,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     let Some(farm) = &state.farm else {
         return Err(ApiError::Conflict(
             "session checkpoints live in the distributed mode's store; start the server \
@@ -168,7 +181,7 @@ pub async fn step(
     headers: axum::http::HeaderMap,
     body: axum::body::Bytes,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     let frames = optional_json::<StepBody>(&headers, &body)?.map_or(1, |b| b.frames);
     let max = state.config.limits.max_frames_per_step;
     if frames == 0 {
@@ -267,7 +280,7 @@ pub async fn run(
     headers: axum::http::HeaderMap,
     body: axum::body::Bytes,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     let mode = optional_json::<RunBody>(&headers, &body)?.map_or(RunMode::Realtime, |b| b.mode);
     if let Some(f) = session.status().failure {
         return Err(ApiError::Conflict(format!(
@@ -286,7 +299,7 @@ pub async fn pause(
     owner: Owner,
     Path(id): Path<String>,
 ) -> Result<axum::Json<SessionStatus>, ApiError> {
-    let session = state.sessions.get(&id, &owner)?;
+    let session = state.session(&id, &owner).await?;
     session.pause();
     Ok(axum::Json(session.status()))
 }
