@@ -600,6 +600,25 @@ paths:
               schema: { type: string, contentMediaType: image/png }
         "404": { $ref: "#/components/responses/NotFound" }
         "401": { $ref: "#/components/responses/Unauthorized" }
+  /v1/jobs/{id}/progress:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      operationId: jobProgress
+      summary: A WebSocket of the job's record, sent as text whenever it changes; closed with 1000 once the job has ended.
+      description: >-
+        Each message is the record `GET /v1/jobs/{id}` answers (without `tasks`). Closes
+        with 1000 `job ended` after the last record, 1001 when the server shuts down, 1013
+        when the record cannot be read. A plain GET without the upgrade is refused.
+      responses:
+        "101": { description: Switching to the WebSocket protocol. }
+        "400":
+          description: Not a WebSocket upgrade request.
+        "404": { $ref: "#/components/responses/NotFound" }
+        "426":
+          description: The request did not ask to upgrade.
+        "429": { $ref: "#/components/responses/TooMany" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
   /v1/workers:
     get:
       operationId: listWorkers

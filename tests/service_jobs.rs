@@ -340,3 +340,55 @@ async fn an_interrupted_job_resumes_to_the_same_files_as_an_uninterrupted_one() 
     }
     srv.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn progress_streams_over_a_websocket_until_the_job_ends() {
+    use futures_util::StreamExt;
+    use tokio_tungstenite::tungstenite::Message;
+    let srv = TestServer::start("job-progress", |_| {}).await;
+    let res = srv
+        .post_json(
+            "/v1/jobs",
+            json!({ "scene": small_scene(), "frames": 12, "every": 3 }),
+        )
+        .await;
+    let id = res.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let url = format!("ws://{}/v1/jobs/{id}/progress", srv.addr);
+    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+    let mut records = Vec::new();
+    let close = loop {
+        match tokio::time::timeout(Duration::from_secs(120), ws.next())
+            .await
+            .expect("a message within 120 s")
+        {
+            Some(Ok(Message::Text(t))) => records.push(serde_json::from_str::<Value>(&t).unwrap()),
+            Some(Ok(Message::Close(frame))) => break frame,
+            Some(Ok(_)) => {}
+            other => panic!("stream ended without a close frame: {other:?}"),
+        }
+    };
+    assert_eq!(close.map(|f| u16::from(f.code)), Some(1000));
+    let last = records.last().expect("at least one record");
+    assert_eq!(last["state"], "done", "{last}");
+    assert_eq!(last["frames_done"], 12);
+    let done: Vec<u64> = records
+        .iter()
+        .map(|r| r["frames_done"].as_u64().unwrap())
+        .collect();
+    assert!(done.windows(2).all(|w| w[0] <= w[1]), "{done:?}");
+    assert!(
+        records.windows(2).all(|w| w[0] != w[1]),
+        "only changes are sent"
+    );
+    // A job nobody has is 404 before any upgrade.
+    let url = format!("ws://{}/v1/jobs/jnope/progress", srv.addr);
+    let err = tokio_tungstenite::connect_async(url).await.unwrap_err();
+    let tokio_tungstenite::tungstenite::Error::Http(res) = err else {
+        panic!("{err}")
+    };
+    assert_eq!(res.status(), 404);
+    srv.stop().await;
+}

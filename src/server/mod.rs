@@ -35,6 +35,7 @@ pub mod expiry;
 pub mod extract;
 pub mod host;
 pub mod ids;
+pub mod job_progress;
 pub mod jobs;
 pub mod listen;
 pub mod metrics;

@@ -39,6 +39,10 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/jobs/{id}/resume", post(jobs::resume)),
         ("/v1/jobs/{id}/archive.tar", get(jobs::archive)),
         ("/v1/jobs/{id}/files/{name}", get(jobs::file)),
+        (
+            "/v1/jobs/{id}/progress",
+            get(crate::server::job_progress::upgrade),
+        ),
         ("/v1/workers", get(jobs::workers)),
     ]
 }
