@@ -98,6 +98,50 @@ impl Grid {
         self.cell_start = cursor;
     }
 
+    /// Number of cells.
+    pub(crate) fn cells(&self) -> usize {
+        self.cell_start.len() - 1
+    }
+
+    /// The occupied cells of the last sort, ascending: (cell, particles in it).
+    pub(crate) fn occupied(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.cell_start
+            .windows(2)
+            .enumerate()
+            .filter(|(_, w)| w[1] > w[0])
+            .map(|(c, w)| (c as u32, w[1] - w[0]))
+    }
+
+    /// Restores the cell offsets from [`Grid::occupied`]'s list, as if the last sort had
+    /// put that many particles in each cell. `None` (and the grid unchanged) unless the
+    /// cells ascend strictly, lie in the grid and hold at least one and at most
+    /// `particles` particles in all.
+    pub(crate) fn restore_occupied(
+        &mut self,
+        occupied: &[(u32, u32)],
+        particles: usize,
+    ) -> Option<()> {
+        let mut counts = vec![0u32; self.cell_start.len()];
+        let (mut last, mut total) = (None, 0u64);
+        for &(cell, count) in occupied {
+            let c = cell as usize;
+            if c >= self.cells() || count == 0 || last.is_some_and(|l| l >= cell) {
+                return None;
+            }
+            total += count as u64;
+            if total > particles as u64 {
+                return None;
+            }
+            counts[c + 1] = count;
+            last = Some(cell);
+        }
+        for c in 1..counts.len() {
+            counts[c] += counts[c - 1];
+        }
+        self.cell_start = counts;
+        Some(())
+    }
+
     /// Calls `visit` with particle ranges that together hold every particle within `h` of
     /// `p` (and some beyond it): for each of the 3 × 3 (y, z) rows around `p` that can
     /// reach within h, the run of x cells within reach. `h` must not exceed the cell size.

@@ -57,6 +57,23 @@ impl EmitterState {
         }
     }
 
+    /// Particles emitted so far (placed or dropped by the site check).
+    pub(crate) fn emitted(&self) -> u64 {
+        self.emitted
+    }
+
+    /// Particles this emitter emits in all.
+    pub(crate) fn total(&self) -> u64 {
+        self.total
+    }
+
+    /// Restores the count [`EmitterState::emitted`] gave (a checkpoint's); it must not
+    /// exceed [`EmitterState::total`].
+    pub(crate) fn set_emitted(&mut self, emitted: u64) {
+        debug_assert!(emitted <= self.total);
+        self.emitted = emitted;
+    }
+
     /// Emits every particle due by `t_end` (seconds), given the step starts at `t`:
     /// calls `spawn(position, velocity)` for each in order.
     pub(crate) fn emit(&mut self, t: f64, t_end: f64, mut spawn: impl FnMut(Vec3, Vec3)) {

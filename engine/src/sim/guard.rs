@@ -86,6 +86,17 @@ impl Guard {
         }
     }
 
+    /// The energy reference: the lowest energy since outside work last acted and the rise
+    /// allowed over it, joules; `None` before the first frame.
+    pub(crate) fn reference(&self) -> Option<(f64, f64)> {
+        self.reference
+    }
+
+    /// Restores the energy reference [`Guard::reference`] gave (a checkpoint's).
+    pub(crate) fn set_reference(&mut self, reference: Option<(f64, f64)>) {
+        self.reference = reference;
+    }
+
     /// The mean compression bound with `particles` alive, dimensionless.
     pub(crate) fn compression_bound(&self, particles: usize) -> f32 {
         let emitted = particles.saturating_sub(self.initial_particles) as f32;

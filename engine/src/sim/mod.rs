@@ -18,11 +18,14 @@
 //!   shared neighbour grid; `neighbours`: those lists and the naive O(n²) reference search.
 //! - `kernels`: Müller's poly6, spiky and viscosity kernels (and the one poly6 the
 //!   surface uses too); `cubic`: the cubic spline of `dfsph` and `akinci2012`.
+//! - `checkpoint/`: the state between frames as versioned bytes and back
+//!   ([`Simulation::checkpoint`], [`Simulation::from_checkpoint`]; docs/checkpoint.md).
 //! - `emitter`: nozzles; `report`: health and per-frame reports; `phases`: where the
 //!   wall-clock time goes; `error`: why a simulation stops; `guard`: the frame-level
 //!   blow-up checks (substep cap, compression, energy) and their bounds.
 
 mod boundary;
+mod checkpoint;
 mod cubic;
 mod density;
 mod emitter;
@@ -36,6 +39,7 @@ mod report;
 mod simulation;
 mod solver;
 
+pub use checkpoint::{CHECKPOINT_VERSION, CheckpointError};
 pub use error::{Instability, SimError};
 pub use particles::Particles;
 pub use phases::PhaseTimes;

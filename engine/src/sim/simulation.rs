@@ -26,28 +26,33 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// A running SPH simulation of one validated scene.
+///
+/// The fields are visible to the `sim` module so that `checkpoint` can write and restore
+/// them; docs/checkpoint.md says which are stored and which are rebuilt.
 #[derive(Debug)]
 pub struct Simulation {
-    valid: ValidScene,
-    particles: Particles,
-    grid: Grid,
+    pub(super) valid: ValidScene,
+    pub(super) particles: Particles,
+    pub(super) grid: Grid,
     lists: NeighbourLists,
     /// Sort permutation (`sorted[k] = old[perm[k]]`).
     perm: Vec<u32>,
     /// Reorder buffer, then the kicked velocities of the force pass.
     scratch: Vec<Vec3>,
     collisions: Collisions,
-    emitters: Vec<EmitterState>,
+    pub(super) emitters: Vec<EmitterState>,
     /// Kernels of the density pass that builds the neighbour lists.
     kernels: Kernels,
-    solver: Solver,
-    frame: u64,
-    last_max_speed: f32,
-    last_max_accel: f32,
+    pub(super) solver: Solver,
+    pub(super) frame: u64,
+    /// Fastest initial particle, m/s: the blow-up and compression bounds derive from it.
+    pub(super) initial_speed: f32,
+    pub(super) last_max_speed: f32,
+    pub(super) last_max_accel: f32,
     blowup_speed: f32,
-    guard: Guard,
-    health: Health,
-    failed: Option<SimError>,
+    pub(super) guard: Guard,
+    pub(super) health: Health,
+    pub(super) failed: Option<SimError>,
     /// Wall-clock seconds per substep phase since the start.
     phases: PhaseTimes,
     /// Particles due from the emitters this substep, before the solver's site check.
@@ -78,10 +83,33 @@ impl Simulation {
 
     /// Builds the initial state of a validated scene.
     pub fn new(valid: ValidScene) -> Self {
+        let (position, velocity) = fill(&valid);
+        let particles = Particles::new(position, velocity, valid.fluid.rest_density);
+        let initial_speed = particles
+            .velocity
+            .iter()
+            .map(|v| v.length())
+            .fold(0.0, f32::max);
+        let mut sim = Self::assemble(valid, particles, initial_speed);
+        if sim.solver.checks_emission_sites() && !sim.emitters.is_empty() {
+            // The emitters' site check reads the grid: sort once now so the first substep
+            // sees the initial fluid. The first substep's stable sort then keeps this
+            // order, so the state is the same as without it.
+            sim.sort_by_cell();
+            let rho0 = sim.valid.fluid.rest_density;
+            sim.particles.density.fill(rho0);
+        }
+        sim.health = sim.measure_health();
+        sim
+    }
+
+    /// A simulation of `valid` at frame 0 holding `particles`, with every bound derived
+    /// from the scene and `initial_speed` (the fastest initial particle, m/s), before any
+    /// sort or health measurement. [`Simulation::new`] and a checkpoint's restore both
+    /// start here, so the derived bounds are computed by one piece of code.
+    pub(super) fn assemble(valid: ValidScene, particles: Particles, initial_speed: f32) -> Self {
         let scene = &valid.scene;
         let fluid = valid.fluid;
-        let (position, velocity) = fill(&valid);
-        let particles = Particles::new(position, velocity, fluid.rest_density);
         let (min, max) = (
             Vec3::from_array(scene.domain.min),
             Vec3::from_array(scene.domain.max),
@@ -92,11 +120,6 @@ impl Simulation {
             .map(|e| EmitterState::new(e, fluid.spacing))
             .collect();
         let gravity = Vec3::from_array(scene.gravity);
-        let initial_speed = particles
-            .velocity
-            .iter()
-            .map(|v| v.length())
-            .fold(0.0, f32::max);
         let jet_speed = scene.emitters.iter().map(|e| e.speed).fold(0.0, f32::max);
         let obstacle_speed = scene
             .obstacles
@@ -110,7 +133,7 @@ impl Simulation {
         let blowup_speed = 10.0
             * (initial_speed + jet_speed + obstacle_speed + fall_speed + fluid.stiffness.sqrt());
         let guard = Guard::new(&valid, initial_speed);
-        let mut sim = Self {
+        Self {
             guard,
             grid: Grid::new(min, max, fluid.kernel_radius),
             lists: NeighbourLists::default(),
@@ -121,6 +144,7 @@ impl Simulation {
             kernels: Kernels::new(fluid.kernel_radius),
             solver: Solver::new(scene, &fluid),
             frame: 0,
+            initial_speed,
             last_max_speed: initial_speed,
             last_max_accel: gravity.length(),
             blowup_speed,
@@ -132,17 +156,7 @@ impl Simulation {
             partial: None,
             particles,
             valid,
-        };
-        if sim.solver.checks_emission_sites() && !sim.emitters.is_empty() {
-            // The emitters' site check reads the grid: sort once now so the first substep
-            // sees the initial fluid. The first substep's stable sort then keeps this
-            // order, so the state is the same as without it.
-            sim.sort_by_cell();
-            let rho0 = sim.valid.fluid.rest_density;
-            sim.particles.density.fill(rho0);
         }
-        sim.health = sim.measure_health();
-        sim
     }
 
     /// The scene being simulated.

@@ -126,6 +126,25 @@ impl Solver {
         }
     }
 
+    /// The state a later substep reads, in sorted particle order: `dfsph`'s warm-start
+    /// pressures (density solve, divergence solve), `None` for `muller2003`, which keeps
+    /// nothing between substeps.
+    pub(crate) fn warm_start(&self) -> Option<(&[f32], &[f32])> {
+        match self {
+            Self::Muller2003(_) => None,
+            Self::Dfsph(d) => Some(d.warm_start()),
+        }
+    }
+
+    /// Restores what [`Solver::warm_start`] gave (a checkpoint's); ignored by
+    /// `muller2003`.
+    pub(crate) fn set_warm_start(&mut self, density: Vec<f32>, divergence: Vec<f32>) {
+        match self {
+            Self::Muller2003(_) => {}
+            Self::Dfsph(d) => d.set_warm_start(density, divergence),
+        }
+    }
+
     /// Bytes of heap the solver's state holds.
     pub(crate) fn heap_bytes(&self) -> usize {
         match self {

@@ -202,6 +202,18 @@ impl Dfsph {
         }
     }
 
+    /// The warm-start pressures (density solve, divergence solve), sorted order: the only
+    /// per-particle state a later substep reads before rewriting it.
+    pub(crate) fn warm_start(&self) -> (&[f32], &[f32]) {
+        (&self.warm_density, &self.warm_divergence)
+    }
+
+    /// Restores what [`Dfsph::warm_start`] gave (a checkpoint's).
+    pub(crate) fn set_warm_start(&mut self, density: Vec<f32>, divergence: Vec<f32>) {
+        self.warm_density = density;
+        self.warm_divergence = divergence;
+    }
+
     /// The density a particle placed at `x` would read, kg/m³: itself, the fluid particles
     /// at `near` (positions, metres; those beyond h add nothing) and the solid's share.
     pub(crate) fn density_at(&self, x: Vec3, near: impl IntoIterator<Item = Vec3>) -> f32 {

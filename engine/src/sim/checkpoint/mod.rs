@@ -1,0 +1,54 @@
+//! Checkpoints: the whole simulation state between two frames as one self-contained,
+//! versioned byte string, from which [`Simulation::from_checkpoint`] goes on bit for bit
+//! as the original would have (every later frame's particles, `.glb` and PNG the same
+//! bytes).
+//!
+//! The layout, what is stored and what is rebuilt, and the versioning policy are in
+//! docs/checkpoint.md. Files: `format` the byte layout (sections, digest, bounded reads),
+//! `write` and `read` the two directions, `error` what can go wrong.
+
+mod error;
+mod format;
+mod read;
+#[cfg(test)]
+mod tests;
+mod write;
+
+pub use error::CheckpointError;
+
+use super::Simulation;
+use crate::scene::Limits;
+
+/// Format version written into every checkpoint. A build reads only its own version:
+/// anything else is [`CheckpointError::UnsupportedVersion`] (docs/checkpoint.md,
+/// "Versioning").
+pub const CHECKPOINT_VERSION: u32 = 1;
+
+impl Simulation {
+    /// A self-contained snapshot between frames (the scene JSON is inside it): the
+    /// particles in their current order, the solver's warm start, the emitters' counts,
+    /// the clocks, the guard's energy reference and the last health. Its size is about
+    /// 32 bytes per particle (40 with `dfsph`) plus the scene; docs/checkpoint.md has
+    /// measurements.
+    ///
+    /// Errors: [`CheckpointError::MidFrame`] while a frame is partially stepped (see
+    /// [`Simulation::mid_frame`]), [`CheckpointError::Stopped`] once the simulation has
+    /// failed, and [`CheckpointError::SceneNotExact`] should the scene not survive JSON
+    /// exactly (a bug).
+    pub fn checkpoint(&self) -> Result<Vec<u8>, CheckpointError> {
+        write::encode(self)
+    }
+
+    /// Rebuilds the simulation a checkpoint was taken of; `limits` as for
+    /// [`Simulation::from_scene`] (the scene inside is validated against them). Stepping
+    /// it gives the same bytes as stepping the original, at any thread count. Wall-clock
+    /// phase times start again from zero, and the neighbour lists are empty until the
+    /// first substep rebuilds them.
+    ///
+    /// Any input that is not an intact checkpoint of this version is an error, never a
+    /// panic, and no allocation is larger than the input or the scene's validated limits
+    /// allow.
+    pub fn from_checkpoint(bytes: &[u8], limits: &Limits) -> Result<Simulation, CheckpointError> {
+        read::decode(bytes, limits)
+    }
+}
