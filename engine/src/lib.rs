@@ -20,6 +20,8 @@
 //! # Entry points
 //!
 //! - [`scene::Scene::load`] (a preset name or a scene file) or [`scene::preset`].
+//! - [`sim::Simulation::checkpoint`] and [`sim::Simulation::from_checkpoint`]: the state
+//!   between frames as versioned bytes, resumed bit for bit elsewhere (docs/checkpoint.md).
 //! - [`pipeline::FramePipeline`]: a simulation and its frame workspaces; advance it and
 //!   ask each frame for particles, a mesh, `.glb` bytes, an image or PNG bytes. Its
 //!   [`pipeline::FrameRenderer`] draws any snapshot of particles (a server's session).

@@ -35,6 +35,20 @@ impl Simulation {
     /// [`Simulation::mid_frame`]), [`CheckpointError::Stopped`] once the simulation has
     /// failed, and [`CheckpointError::SceneNotExact`] should the scene not survive JSON
     /// exactly (a bug).
+    ///
+    /// ```
+    /// use toonwater_engine::scene::{Limits, preset};
+    /// use toonwater_engine::sim::Simulation;
+    ///
+    /// let limits = Limits::default();
+    /// let mut sim = Simulation::from_scene(&preset("dam_break").expect("a preset"), &limits)?;
+    /// sim.step_frame()?;
+    /// let bytes = sim.checkpoint()?;
+    /// let mut resumed = Simulation::from_checkpoint(&bytes, &limits)?;
+    /// assert_eq!(resumed.step_frame()?, sim.step_frame()?);
+    /// assert_eq!(resumed.particles(), sim.particles());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn checkpoint(&self) -> Result<Vec<u8>, CheckpointError> {
         write::encode(self)
     }
