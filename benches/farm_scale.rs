@@ -1,7 +1,9 @@
 //! Bench command for the distributed mode (issue 15, "Scale, measured"): the same job run
 //! by 1, 2 and 4 worker processes (one engine thread each) on PostgreSQL and a `file://`
-//! store, rounds alternating the order, medians printed; and the queue's overhead per
-//! task (claim → done of an empty task, with the worker's reap and job read) from one
+//! store, rounds alternating the order, medians printed — once pipelined (segments of 10
+//! frames) and once as a pure render fan-out (one segment, then every render at once:
+//! the time from the chain's end to the last render); and the queue's overhead per task
+//! (claim → done of an empty task, with the worker's reap and job read) from one
 //! in-process worker.
 //!
 //! `TOONWATER_DATABASE_URL=postgres://… cargo run --release --example farm_scale --
@@ -65,8 +67,10 @@ impl Drop for Kill {
     }
 }
 
-/// One run of the job with `n` workers: (wall s, render-phase s, chain s).
-async fn run_job(server: &str, bin: &str, n: usize, frames: u64) -> (f64, f64, f64) {
+/// One run of the job with `n` workers, the chain in segments of `segment` frames: (wall
+/// s, render fan-out s: from the end of the chain to the last render, chain s: the
+/// segments' summed time).
+async fn run_job(server: &str, bin: &str, n: usize, frames: u64, segment: u64) -> (f64, f64, f64) {
     let db = fresh_db(server, &format!("w{n}")).await;
     let store = std::env::temp_dir().join(format!("tw-bench-store-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&store);
@@ -97,7 +101,7 @@ async fn run_job(server: &str, bin: &str, n: usize, frames: u64) -> (f64, f64, f
     }))
     .unwrap();
     let planning = Planning {
-        segment_frames: 10,
+        segment_frames: segment,
         max_attempts: 3,
     };
     let start = Instant::now();
@@ -130,7 +134,7 @@ async fn run_job(server: &str, bin: &str, n: usize, frames: u64) -> (f64, f64, f
     let wall = start.elapsed().as_secs_f64();
     let (render_s, chain_s): (f64, f64) = sqlx::query_as(
         "SELECT extract(epoch FROM max(finished_at) FILTER (WHERE kind = 'render') \
-                  - min(started_at) FILTER (WHERE kind = 'render'))::float8, \
+                  - max(finished_at) FILTER (WHERE kind = 'segment'))::float8, \
                 coalesce(sum(extract(epoch FROM finished_at - started_at)) \
                   FILTER (WHERE kind = 'segment'), 0)::float8 \
          FROM tasks WHERE job_id = $1",
@@ -224,36 +228,50 @@ async fn main() {
     let rounds: usize = args.next().map_or(3, |a| a.parse().expect("ROUNDS"));
     let frames: u64 = args.next().map_or(40, |a| a.parse().expect("FRAMES"));
     let counts = [1usize, 2, 4];
-    let mut results: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); counts.len()];
-    for round in 0..rounds {
-        let order: Vec<usize> = if round % 2 == 0 {
-            (0..counts.len()).collect()
-        } else {
-            (0..counts.len()).rev().collect()
-        };
-        for i in order {
-            let r = run_job(&server, &bin, counts[i], frames).await;
-            eprintln!("round {round}: {} workers: {:.2} s", counts[i], r.0);
-            results[i].push(r);
+    // Pipelined: segments of 10 frames, renders start as each segment lands. Fan-out: one
+    // segment, so every render is ready at once when the chain ends.
+    for (name, segment) in [("pipelined", 10), ("fan-out", frames)] {
+        let mut results: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); counts.len()];
+        for round in 0..rounds {
+            let order: Vec<usize> = if round % 2 == 0 {
+                (0..counts.len()).collect()
+            } else {
+                (0..counts.len()).rev().collect()
+            };
+            for i in order {
+                let r = run_job(&server, &bin, counts[i], frames, segment).await;
+                eprintln!("{name} round {round}: {} workers: {:.2} s", counts[i], r.0);
+                results[i].push(r);
+            }
         }
-    }
-    println!(
-        "job: drop, {frames} frames, glb + png 1280x720 every frame, segments of 10 frames; \
-         {rounds} rounds, medians"
-    );
-    println!("| workers | wall s | speed-up | render phase s | render speed-up | chain s |");
-    println!("|---|---|---|---|---|---|");
-    let base = median(results[0].iter().map(|r| r.0).collect());
-    let base_render = median(results[0].iter().map(|r| r.1).collect());
-    for (i, n) in counts.iter().enumerate() {
-        let wall = median(results[i].iter().map(|r| r.0).collect());
-        let render = median(results[i].iter().map(|r| r.1).collect());
-        let chain = median(results[i].iter().map(|r| r.2).collect());
         println!(
-            "| {n} | {wall:.2} | {:.2}x | {render:.2} | {:.2}x | {chain:.2} |",
-            base / wall,
-            base_render / render
+            "\n{name}: drop, {frames} frames, glb + png 1280x720 every frame, segments of \
+             {segment} frames; {rounds} rounds alternating, medians"
         );
+        let fan_out = segment >= frames;
+        if fan_out {
+            println!("| workers | wall s | speed-up | fan-out s | fan-out speed-up | chain s |");
+            println!("|---|---|---|---|---|---|");
+        } else {
+            println!("| workers | wall s | speed-up | chain s |");
+            println!("|---|---|---|---|");
+        }
+        let base = median(results[0].iter().map(|r| r.0).collect());
+        let base_fan = median(results[0].iter().map(|r| r.1).collect());
+        for (i, n) in counts.iter().enumerate() {
+            let wall = median(results[i].iter().map(|r| r.0).collect());
+            let fan = median(results[i].iter().map(|r| r.1).collect());
+            let chain = median(results[i].iter().map(|r| r.2).collect());
+            if fan_out {
+                println!(
+                    "| {n} | {wall:.2} | {:.2}x | {fan:.2} | {:.2}x | {chain:.2} |",
+                    base / wall,
+                    base_fan / fan
+                );
+            } else {
+                println!("| {n} | {wall:.2} | {:.2}x | {chain:.2} |", base / wall);
+            }
+        }
     }
     let overhead: Vec<f64> = {
         let mut v = Vec::new();
