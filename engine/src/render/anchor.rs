@@ -19,6 +19,8 @@ use crate::sim::Particles;
 pub(crate) struct Anchor {
     /// Stable particle id (keys every random draw of its strokes).
     pub id: u32,
+    /// The particle's position, metres.
+    pub position: Vec3,
     /// Visible surface point above the particle, metres.
     pub surface: Vec3,
     /// Its screen position, pixels.
@@ -56,6 +58,7 @@ pub(crate) fn surface_anchors(
             let visibility = 1.0 - smoothstep(0.5 * tolerance, tolerance, (w - depth).abs());
             (visibility > 0.0).then(|| Anchor {
                 id: p.id[i],
+                position: p.position[i],
                 surface: view.unproject(s, depth),
                 screen: s,
                 depth,
@@ -92,6 +95,7 @@ mod tests {
     fn anchor(id: u32, tag: f32) -> Anchor {
         Anchor {
             id,
+            position: Vec3::splat(tag),
             surface: Vec3::splat(tag),
             screen: Vec2::splat(tag),
             depth: tag,

@@ -177,6 +177,7 @@ impl Camera {
             height,
             near,
             focal_px: height * 0.5 / tan_y,
+            target_distance: (self.target - self.eye).length(),
         }
     }
 }
@@ -206,6 +207,8 @@ pub(crate) struct View {
     pub near: f32,
     /// Pixels per metre at view depth 1 m.
     pub focal_px: f32,
+    /// Distance from the eye to the camera's target, metres.
+    pub target_distance: f32,
 }
 
 impl View {

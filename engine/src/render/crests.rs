@@ -37,6 +37,21 @@ fn crest_alpha(a: &Anchor, crest_speed: f32) -> f32 {
     a.visibility * smoothstep(crest_speed, 1.5 * crest_speed, energy)
 }
 
+/// The anchors of `anchors` that carry a drawn crest, with its opacity.
+pub(crate) fn drawn_crests<'a>(
+    anchors: &'a [Anchor],
+    style: &'a Style,
+    extent: f32,
+    spacing: f32,
+) -> impl Iterator<Item = (&'a Anchor, f32)> + 'a {
+    let chance = Style::per_particle(style.crest_density, spacing, extent);
+    anchors
+        .iter()
+        .filter(move |a| unit(style.seed, a.id, SALT) < chance)
+        .map(|a| (a, crest_alpha(a, style.crest_speed)))
+        .filter(|&(_, alpha)| alpha >= 0.02)
+}
+
 /// The discs of the crests on `anchors`, appended to `out`.
 pub(crate) fn crest_discs(
     anchors: &[Anchor],
@@ -46,15 +61,7 @@ pub(crate) fn crest_discs(
     out: &mut Vec<Disc>,
 ) {
     let s = style.seed;
-    let chance = Style::per_particle(style.crest_density, spacing, extent);
-    for a in anchors {
-        if unit(s, a.id, SALT) >= chance {
-            continue;
-        }
-        let alpha = crest_alpha(a, style.crest_speed);
-        if alpha < 0.02 {
-            continue;
-        }
+    for (a, alpha) in drawn_crests(anchors, style, extent, spacing) {
         let px_per_m = view.focal_px / a.depth;
         let width = style.crest_size * extent * range(s, a.id, SALT + 1, 0.7, 1.3) * px_per_m;
         // Which way the crest faces on screen: the screen direction of the flow.

@@ -54,7 +54,7 @@ impl SceneryLayer {
         let mut g = GBuffer::new(camera.width as usize, camera.height as usize);
         raster::rasterize_into(&tris, &mut g);
         let colour = shade::shade(&g, view, shader);
-        let edges = OutlineParams::new(style).map(|p| outline::edge_mask(&g, &p));
+        let edges = OutlineParams::new(style, g.height).map(|p| outline::edge_mask(&g, &p));
         SceneryLayer {
             camera: camera.clone(),
             scene: scene.clone(),

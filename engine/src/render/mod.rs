@@ -4,7 +4,8 @@
 //! A frame is made in passes: set up triangles (`setup`), rasterise them into a G-buffer
 //! (`raster`), shade flat toon bands (`shade`), paint ripples on calm water (`ripples`),
 //! draw outlines (`outline`), then crests and foam as outlined blobs (`crests`, `foam`,
-//! `draw`). Strokes hang on particles by stable id (`anchor`, `hash`). Call a
+//! `draw`). Strokes hang on particles by stable id (`anchor`, `hash`) and are drawn from
+//! quantised inputs, so still water draws the same pixels every frame (`steady`). Call a
 //! [`Renderer`] (buffers kept between frames) or [`render_frame`] (one frame), then
 //! [`encode_png`]; [`crate::pipeline`] does all of it from a simulation.
 
@@ -14,6 +15,8 @@ mod crests;
 mod draw;
 mod error;
 mod foam;
+#[cfg(test)]
+mod foam_tests;
 mod from_scene;
 mod hash;
 mod layer;
@@ -27,9 +30,14 @@ mod reference;
 #[cfg(test)]
 mod reuse_tests;
 mod ripples;
+#[cfg(test)]
+mod scale_tests;
 mod scenery;
 mod setup;
 mod shade;
+mod steady;
+#[cfg(test)]
+mod steady_tests;
 pub mod style;
 #[cfg(any(test, feature = "test-support"))]
 pub mod synthetic;
@@ -425,7 +433,7 @@ fn paint(
         let spacing = scene.particle_spacing;
         ripples::draw_ripples(&mut canvas, &anchors, view, style, extent, spacing);
     }
-    if let Some(p) = outline::OutlineParams::new(style) {
+    if let Some(p) = outline::OutlineParams::new(style, g.height) {
         outlines(g, canvas.colour, shader, &p);
     }
     let mut discs = Vec::new();
@@ -439,18 +447,13 @@ fn paint(
         );
     }
     if style.foam {
-        foam::foam_discs(
-            particles,
-            view,
-            style,
-            scene.particle_spacing,
-            rest_density,
-            &mut discs,
-        );
+        let sizes = (scene.particle_spacing, rest_density);
+        foam::foam_discs(particles, g, view, style, sizes, &mut discs);
+        foam::contact_discs(&anchors, view, style, scene, &mut discs);
     }
     if !discs.is_empty() {
         let line = shader.base(raster::object::WATER) * style.outline_darken;
-        let ring = (0.75 * style.outline_width).max(1.0);
+        let ring = (0.5 * style.outline_width * style::Style::px_scale(g.height)).max(0.5);
         let fill = style::rgb(style.palette.foam);
         let test = draw::DepthTest {
             tolerance,

@@ -22,6 +22,9 @@ const CONTACT_DEPTH: f32 = 0.01;
 pub(crate) struct OutlineParams {
     /// Max-filter radius, pixels.
     pub radius: usize,
+    /// Tent sum (of 16 for a pixel inside a wide line) that is full coverage: 4 draws a
+    /// one-pixel mask three pixels wide, 8 two pixels, more draws it fainter still.
+    pub full: f32,
     /// Relative second difference of depth that marks a silhouette.
     pub depth_edge: f32,
     /// Normal cosine below which a crease is marked.
@@ -31,15 +34,33 @@ pub(crate) struct OutlineParams {
 }
 
 impl OutlineParams {
-    /// Settings from a style; `None` when outlines are off.
-    pub fn new(style: &Style) -> Option<OutlineParams> {
-        (style.outline_width > 0.0).then(|| OutlineParams {
-            radius: ((style.outline_width - 2.0) * 0.5).round().max(0.0) as usize,
+    /// Settings from a style for an image `height` rows high; `None` when outlines are off.
+    pub fn new(style: &Style, height: usize) -> Option<OutlineParams> {
+        // At least a pixel: thinner, a thumbnail's outlines read as grey hairlines.
+        let width = (style.outline_width * Style::px_scale(height)).max(1.0);
+        let (radius, full) = line_shape(width);
+        (style.outline_width > 0.0).then_some(OutlineParams {
+            radius,
+            full,
             depth_edge: style.depth_edge,
             crease_cos: style.crease_cos,
             darken: style.outline_darken,
         })
     }
+}
+
+/// Max-filter radius and full-coverage tent sum of a line `width` pixels wide.
+///
+/// A mask widened to `2r + 1` pixels and tented is `2r + 1` pixels at full coverage plus
+/// a side pixel each way at coverage `4 / full` (capped at 1), so a width between `2r + 2`
+/// and `2r + 3` is met exactly by `full` in [4, 8]; under 2 pixels the centre fades too.
+pub(crate) fn line_shape(width: f32) -> (usize, f32) {
+    if width < 2.0 {
+        return (0, 16.0 / width.max(0.25));
+    }
+    let radius = ((width - 3.0) * 0.5).ceil().max(0.0);
+    let side = ((width - 2.0 * radius - 1.0) * 0.5).clamp(0.5, 1.0);
+    (radius as usize, 4.0 / side)
 }
 
 /// Marks row `y` of the one-pixel edge mask: `0xff00 | object` where pixel (x, y) is the
@@ -281,10 +302,10 @@ fn band_lines(
     out
 }
 
-/// Coverage of a tent sum: a lone line sums to 4 at its centre, which is full coverage.
+/// Coverage of a tent sum, `full` being full coverage (see [`OutlineParams::full`]).
 /// (The arithmetic of the whole-image pass, whose sums were 255 per unit: exact in f32.)
-fn coverage(sum: u8) -> f32 {
-    (255.0 * f32::from(sum) / (255.0 * 4.0)).min(1.0)
+fn coverage(sum: u8, full: f32) -> f32 {
+    (255.0 * f32::from(sum) / (255.0 * full)).min(1.0)
 }
 
 /// Darkens outline pixels of `colour` in place; `layer` as for [`line_pixels`].
@@ -302,7 +323,7 @@ pub(crate) fn draw_outlines(
         .zip(lines.par_iter())
         .for_each(|(band, lines)| {
             for l in lines {
-                let k = coverage(l.sum);
+                let k = coverage(l.sum, p.full);
                 blend(&mut band[l.i as usize], line[usize::from(l.object)], k);
             }
         });

@@ -82,7 +82,7 @@ pub(crate) fn draw_outlines_reference(
             // centre, which is full coverage.
             let v = tmp[u * w + x] + 2.0 * tmp[y * w + x] + tmp[d * w + x];
             if v > 0.0 {
-                let k = (v / (255.0 * 4.0)).min(1.0);
+                let k = (v / (255.0 * p.full)).min(1.0);
                 blend(c, line[usize::from(line_object(&mask, w, h, x, y))], k);
             }
         }

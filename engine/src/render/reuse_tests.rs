@@ -78,7 +78,7 @@ fn banded_outlines_equal_the_whole_image_passes_at_any_width() {
             ..Style::default()
         };
         let shader = shade::Shader::new(&style, f.scene.extent());
-        let p = outline::OutlineParams::new(&style).expect("outlines on");
+        let p = outline::OutlineParams::new(&style, 720).expect("outlines on");
         let base = shade::shade(&g, &view, &shader);
         let (mut fast, mut slow) = (base.clone(), base.clone());
         outline::draw_outlines(&g, &mut fast, &shader, &p, None);

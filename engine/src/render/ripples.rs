@@ -4,6 +4,7 @@
 //! the horizontal plane through the surface point above its anchor particle, with `x` along
 //! the image's horizontal so ripples read as hand-drawn wiggles. ΔA, Δω, Δφ and θ_rand are
 //! drawn per particle id; the stroke fades with speed, tilt and depth under the surface.
+//! Anchor and opacity are quantised (`steady`), so a ripple on still water stays put.
 
 use glam::{Quat, Vec3};
 
@@ -11,6 +12,7 @@ use super::anchor::Anchor;
 use super::camera::View;
 use super::draw::{Canvas, DepthTest, StrokePoint, stroke};
 use super::hash::{range, smoothstep, unit};
+use super::steady;
 use super::style::{Style, rgb};
 
 /// Points per ripple stroke.
@@ -66,10 +68,33 @@ impl RippleShape {
     }
 }
 
-/// Opacity of a ripple on anchor `a`: calm, upward-facing and at the surface.
+/// Opacity of a ripple on anchor `a`: calm, upward-facing and at the surface, in a few
+/// levels.
 fn ripple_alpha(a: &Anchor, calm_speed: f32) -> f32 {
     let calm = 1.0 - smoothstep(calm_speed, 2.0 * calm_speed, a.velocity.length());
-    a.visibility * calm * smoothstep(UP.0, UP.1, a.normal.z)
+    steady::alpha(a.visibility * calm * smoothstep(UP.0, UP.1, a.normal.z))
+}
+
+/// Where the ripple of anchor `a` is centred: its particle on the anchor grid of `step`
+/// metres, lifted by half a particle spacing `spacing` (metres) towards the surface it
+/// lies under.
+pub(crate) fn ripple_centre(a: &Anchor, step: f32, spacing: f32) -> Vec3 {
+    steady::snap(a.position, step) + Vec3::Z * (0.5 * spacing)
+}
+
+/// The ids and opacities of the ripples drawn on `anchors`.
+pub(crate) fn drawn_ripples<'a>(
+    anchors: &'a [Anchor],
+    style: &'a Style,
+    extent: f32,
+    spacing: f32,
+) -> impl Iterator<Item = (&'a Anchor, f32)> + 'a {
+    let chance = Style::per_particle(style.ripple_density, spacing, extent);
+    anchors
+        .iter()
+        .filter(move |a| unit(style.seed, a.id, SALT) < chance)
+        .map(|a| (a, ripple_alpha(a, style.calm_speed)))
+        .filter(|&(_, alpha)| alpha > 0.0)
 }
 
 /// Paints the ripples of `anchors` (in id order, so overlaps paint the same every frame).
@@ -82,22 +107,17 @@ pub(crate) fn draw_ripples(
     spacing: f32,
 ) {
     let tolerance = super::SURFACE_TOLERANCE * spacing;
-    let chance = Style::per_particle(style.ripple_density, spacing, extent);
+    let step = steady::anchor_step(view);
     let across = view.right.with_z(0.0).normalize_or(Vec3::X);
     let colour = rgb(style.palette.ripple);
+    let width = style.ripple_width * Style::px_scale(canvas.g.height);
     let test = DepthTest {
         tolerance,
         water_only: true,
     };
-    for a in anchors {
-        if unit(style.seed, a.id, SALT) >= chance {
-            continue;
-        }
-        let alpha = ripple_alpha(a, style.calm_speed);
-        if alpha < 0.02 {
-            continue;
-        }
-        let world = RippleShape::draw(style, a.id, extent).points(a.surface, across);
+    for (a, alpha) in drawn_ripples(anchors, style, extent, spacing) {
+        let at = ripple_centre(a, step, spacing);
+        let world = RippleShape::draw(style, a.id, extent).points(at, across);
         let mut pts = Vec::with_capacity(POINTS);
         for (k, p) in world.iter().enumerate() {
             let Some((s, depth)) = view.project(*p) else {
@@ -105,7 +125,7 @@ pub(crate) fn draw_ripples(
             };
             // Tapered like a brush: thin ends, full width in the middle.
             let u = k as f32 / (POINTS - 1) as f32;
-            let half = 0.5 * style.ripple_width * (0.3 + 0.7 * (u * std::f32::consts::PI).sin());
+            let half = 0.5 * width * (0.3 + 0.7 * (u * std::f32::consts::PI).sin());
             pts.push(StrokePoint { s, depth, half });
         }
         if pts.len() == POINTS {

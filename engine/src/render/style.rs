@@ -3,7 +3,8 @@
 //!
 //! Lengths marked "domain units" are fractions of the domain's largest side, so one style
 //! suits a 30 cm tank and a 3 m pool alike; lengths in particle spacings follow the
-//! simulation's resolution; widths are in pixels.
+//! simulation's resolution; widths are in pixels of a [`REFERENCE_HEIGHT`]-row image and
+//! scale with the image height, so a frame looks the same at 640×360 and 3840×2160.
 
 use serde::{Deserialize, Serialize};
 
@@ -78,7 +79,8 @@ pub struct Style {
     pub shallow_thickness: f32,
     /// How far the shallow band pulls towards `palette.water_shallow`, in [0, 1].
     pub shallow_mix: f32,
-    /// Outline width, pixels, in [0, 8]; 0 turns outlines off.
+    /// Outline width, pixels at [`REFERENCE_HEIGHT`] rows (scaled with the image height),
+    /// in [0, 8]; 0 turns outlines off.
     pub outline_width: f32,
     /// Outline colour as a fraction of the fill colour it darkens, in [0, 1].
     pub outline_darken: f32,
@@ -96,7 +98,8 @@ pub struct Style {
     pub ripple_length: [f32; 2],
     /// Ripple sine amplitude, domain units.
     pub ripple_amplitude: f32,
-    /// Ripple stroke width at its middle, pixels.
+    /// Ripple stroke width at its middle, pixels at [`REFERENCE_HEIGHT`] rows (scaled with
+    /// the image height).
     pub ripple_width: f32,
     /// Water slower than this (m/s) is calm; ripples fade out to twice this.
     pub calm_speed: f32,
@@ -127,7 +130,7 @@ impl Default for Style {
             rim_threshold: 0.22,
             shallow_thickness: 0.05,
             shallow_mix: 0.45,
-            outline_width: 2.0,
+            outline_width: 3.0,
             outline_darken: 0.42,
             depth_edge: 0.03,
             crease_cos: 0.5,
@@ -147,6 +150,10 @@ impl Default for Style {
         }
     }
 }
+
+/// Image height, pixels, at which style widths are given in pixels: an image `h` rows high
+/// draws them `h / REFERENCE_HEIGHT` times as wide.
+pub const REFERENCE_HEIGHT: f32 = 720.0;
 
 /// Fewest and most colours in the water palette, one per shading band.
 pub const WATER_BANDS: (usize, usize) = (2, 4);
@@ -182,6 +189,11 @@ impl Style {
     /// unit², for particles `spacing` apart in a domain of largest side `extent` (metres).
     pub(crate) fn per_particle(density: f32, spacing: f32, extent: f32) -> f32 {
         (density * (spacing / extent).powi(2)).min(1.0)
+    }
+
+    /// Pixels per style width unit in an image `height` rows high.
+    pub(crate) fn px_scale(height: usize) -> f32 {
+        height as f32 / REFERENCE_HEIGHT
     }
 
     /// Checks every field's range, naming the first that is out of it.

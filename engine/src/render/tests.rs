@@ -26,7 +26,7 @@ fn in_pool<T: Send>(threads: usize, job: impl FnOnce() -> T + Send) -> T {
 }
 
 /// Pixels whose largest channel difference exceeds `threshold`.
-fn differing(a: &RgbImage, b: &RgbImage, threshold: u8) -> Vec<(u32, u32)> {
+pub(super) fn differing(a: &RgbImage, b: &RgbImage, threshold: u8) -> Vec<(u32, u32)> {
     a.enumerate_pixels()
         .filter(|&(x, y, p)| {
             let q = b.get_pixel(x, y);
@@ -383,13 +383,14 @@ fn stage_timings() {
                     &g,
                     &mut colour,
                     &shader,
-                    &outline::OutlineParams::new(&style).expect("outlines on"),
+                    &outline::OutlineParams::new(&style, 720).expect("outlines on"),
                     None,
                 );
                 ts.push(Instant::now());
                 let mut discs = Vec::new();
                 crests::crest_discs(&anchors, &view, &style, (1.0, 0.015), &mut discs);
-                foam::foam_discs(&f.particles, &view, &style, 0.015, REST_DENSITY, &mut discs);
+                let sizes = (0.015, REST_DENSITY);
+                foam::foam_discs(&f.particles, &g, &view, &style, sizes, &mut discs);
                 let mut canvas = draw::Canvas {
                     colour: &mut colour,
                     g: &g,
@@ -462,7 +463,7 @@ fn write_showcase() {
 }
 
 /// The resting tank of the simulation tests at 1/60 s frames, settled for `frames` frames.
-fn settled_tank(frames: u32) -> crate::sim::Simulation {
+pub(super) fn settled_tank(frames: u32) -> crate::sim::Simulation {
     let scene: crate::scene::Scene = serde_json::from_value(serde_json::json!({
         "domain": { "min": [0.0, 0.0, 0.0], "max": [0.4, 0.4, 0.3], "open_top": true },
         "fluid": { "clamp_pressure": true },
@@ -480,7 +481,7 @@ fn settled_tank(frames: u32) -> crate::sim::Simulation {
 
 /// The marching-cubes surface of a simulation's particles, with the surface stage's
 /// defaults for its spacing.
-fn resting_surface(p: &Particles, scene: &RenderScene) -> crate::mesh::Mesh {
+pub(super) fn resting_surface(p: &Particles, scene: &RenderScene) -> crate::mesh::Mesh {
     let params = crate::surface::SurfaceParams::for_spacing(scene.particle_spacing);
     crate::surface::extract(&p.position, Some(&p.velocity), &params).expect("surface")
 }
