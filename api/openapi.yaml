@@ -364,6 +364,50 @@ paths:
         "401": { $ref: "#/components/responses/Unauthorized" }
         "429": { $ref: "#/components/responses/TooMany" }
         "503": { $ref: "#/components/responses/Unavailable" }
+  /v1/sessions/{id}/probes:
+    parameters:
+      - $ref: "#/components/parameters/SessionId"
+    get:
+      operationId: sessionProbes
+      summary: The samples of the scene's probes over the frames completed so far, as JSON or CSV.
+      description: |
+        Every sample since the session started, the newest 200,000 (older ones are dropped
+        by halves and counted in `dropped`). A scene samples its probes at the start of
+        every frame, or every `probe_every_substeps` substeps. Answers at once, even while
+        the session computes. See docs/scenes.md, "Probes".
+      parameters:
+        - name: format
+          in: query
+          required: false
+          description: "`json` or `csv`; absent: from `Accept` (JSON unless it asks for `text/csv`)."
+          schema: { type: string, enum: [json, csv] }
+        - name: Accept
+          in: header
+          required: false
+          description: "`text/csv` for CSV; JSON otherwise."
+          schema: { type: string }
+      responses:
+        "200":
+          description: |
+            JSON: the probes (name, kind, unit), the sample times (s) and one row of values
+            per time, in the probes' order (null: no value, e.g. a front with no fluid).
+            CSV: a header `time_s,NAME_UNIT,…` (e.g. `H1_m`, `P1_Pa`), then one line per
+            sample; an empty field is no value.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/ProbeSeries" }
+            text/csv:
+              schema: { type: string }
+        "404":
+          description: No such session, or its scene has no probes.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Error" }
+        "406": { $ref: "#/components/responses/NotAcceptable" }
+        "422": { $ref: "#/components/responses/Invalid" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooMany" }
+        "503": { $ref: "#/components/responses/Unavailable" }
   /v1/sessions/{id}/stream:
     parameters:
       - $ref: "#/components/parameters/SessionId"
@@ -534,7 +578,7 @@ paths:
       - name: name
         in: path
         required: true
-        description: A name from the job's `files`, e.g. `frame_000010.glb`.
+        description: A name from the job's `files`, e.g. `frame_000010.glb`, or `probes.csv` (written after the last frame when the scene has probes).
         schema: { type: string }
     get:
       operationId: jobFile
@@ -547,6 +591,8 @@ paths:
               schema: { type: string, contentMediaType: model/gltf-binary }
             image/png:
               schema: { type: string, contentMediaType: image/png }
+            text/csv:
+              schema: { type: string }
         "404": { $ref: "#/components/responses/NotFound" }
         "401": { $ref: "#/components/responses/Unauthorized" }
 components:
@@ -732,6 +778,31 @@ components:
           items: { type: object }
         seed: { type: integer }
         jitter: { type: number }
+        quality: { type: string, enum: [draft, preview, final] }
+        probes:
+          type: array
+          description: Probes sampled while the scene runs (`kind` `height` with `name` and `position` [x, y]; `pressure` with `name`, `position` [x, y, z] and `normal`; `front` with `name` and `direction`); see docs/scenes.md, "Probes".
+          items: { type: object }
+        probe_every_substeps: { type: integer, minimum: 1, description: "Sample the probes every N substeps; absent: at the start of every frame." }
+    ProbeSeries:
+      type: object
+      required: [probes, time, values, dropped]
+      properties:
+        probes:
+          type: array
+          items:
+            type: object
+            required: [name, kind, unit]
+            properties:
+              name: { type: string }
+              kind: { type: string, enum: [height, pressure, front] }
+              unit: { type: string, enum: [m, Pa] }
+        time: { type: array, items: { type: number }, description: "Sample times, s." }
+        values:
+          type: array
+          description: One row per time, one value per probe (null for none).
+          items: { type: array, items: { type: [number, "null"] } }
+        dropped: { type: integer, description: "Oldest rows dropped to stay within 200,000." }
     CreateSession:
       type: object
       additionalProperties: false

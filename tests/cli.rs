@@ -60,6 +60,62 @@ fn simulate_prints_a_line_per_frame_and_a_table_and_writes_the_state() {
 }
 
 #[test]
+fn simulate_writes_the_probes_of_a_scene_as_csv() {
+    let dir = temp_dir("probes");
+    let (scene, csv) = (dir.join("probed.json"), dir.join("probes.csv"));
+    std::fs::write(
+        &scene,
+        r#"{"domain": {"min": [0, 0, 0], "max": [0.5, 0.1, 0.3]},
+            "fluid": {"particle_spacing": 0.01, "kernel_ratio": 2.0, "stiffness": 200,
+                      "clamp_pressure": true},
+            "solver": {"max_substeps": 64},
+            "blocks": [{"min": [0, 0, 0], "max": [0.1, 0.1, 0.2]}],
+            "probes": [
+              {"kind": "height", "name": "H", "position": [0.05, 0.05]},
+              {"kind": "pressure", "name": "P", "position": [0.0, 0.05, 0.02],
+               "normal": [1, 0, 0]},
+              {"kind": "front", "name": "X", "direction": [1, 0, 0]}
+            ]}"#,
+    )
+    .unwrap();
+    let args = ["simulate", scene.to_str().unwrap(), "--frames", "4"];
+    let (ok, stdout, stderr) =
+        toonwater(&[&args[..], &["--probes-out", csv.to_str().unwrap()]].concat());
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("(4 samples)"), "{stdout}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("time_s,H_m,P_Pa,X_m"));
+    let first: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // At t = 0 the column stands 0.2 m tall and its front is its far side, 0.1 m.
+    assert_eq!(first[0], 0.0);
+    assert!((first[1] - 0.2).abs() < 0.002, "{text}");
+    assert!(first[2] > 500.0, "{text}");
+    assert!((first[3] - 0.1).abs() < 1e-4, "{text}");
+    assert_eq!(lines.count(), 3, "{text}");
+
+    let (ok, _, stderr) = toonwater(&[
+        "simulate",
+        "dam_break",
+        "--frames",
+        "1",
+        "--probes-out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("--probes-out") && stderr.contains("no probes"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
 fn simulate_names_the_bad_field_of_a_scene_file() {
     let dir = temp_dir("badscene");
     let path = dir.join("bad.json");

@@ -15,7 +15,8 @@
 //! - [`export`]: meshes as binary glTF (`.glb`).
 //! - [`render`]: the cartoon renderer (CPU, byte-identical at any thread count) and PNG.
 //! - [`pipeline`]: the stages wired once, with workspaces kept from frame to frame.
-//! - [`validation`]: the dam break against Martin & Moyce (1952).
+//! - [`probes`]: height, pressure and front probes sampled while a scene runs.
+//! - [`validation`]: the dam break against Martin & Moyce (1952) and SPHERIC test 2.
 //!
 //! # Entry points
 //!
@@ -57,6 +58,7 @@ pub mod export;
 pub mod mesh;
 mod neighbourhood;
 pub mod pipeline;
+pub mod probes;
 pub mod render;
 pub mod scene;
 pub mod sim;

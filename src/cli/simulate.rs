@@ -21,6 +21,10 @@ pub struct Args {
     /// Write the final particle state as JSON to this file.
     #[arg(long)]
     out: Option<std::path::PathBuf>,
+    /// Write the scene's probe samples (its `probes`) as CSV to this file: `time_s`, then
+    /// one column per probe named NAME_UNIT.
+    #[arg(long)]
+    probes_out: Option<std::path::PathBuf>,
     /// Break the state bytes per particle down by buffer.
     #[arg(long)]
     memory: bool,
@@ -62,6 +66,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::Error::new(e).context(context)
     })?;
     let setup = t0.elapsed();
+    if args.probes_out.is_some() && sim.probes().is_none() {
+        // Say so before the run, not after it: the file would be empty.
+        anyhow::bail!(
+            "--probes-out: scene {} has no probes (add a `probes` list, docs/scenes.md)",
+            args.scene
+        );
+    }
     let fluid = *sim.fluid();
     println!(
         "scene {}: {} particles, spacing {:.4} m, h {:.4} m, mass {:.3e} kg, k {}, mu {}, expected neighbours {:.1}",
@@ -194,6 +205,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 100.0 * secs / phases.total().max(1e-9)
             );
         }
+    }
+    if let (Some(path), Some(series)) = (&args.probes_out, sim.probes()) {
+        std::fs::write(path, series.to_csv())
+            .with_context(|| format!("cannot write --probes-out {}", path.display()))?;
+        println!("wrote {} ({} samples)", path.display(), series.time.len());
     }
     if let Some(path) = args.out {
         let p = sim.particles();

@@ -927,6 +927,7 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             }
         })?;
     }
+    write_probes(state, job, pipeline).await?;
     // The archive's job.json is the record as it will read once done.
     let mut done = job.record();
     done.state = JobState::Done;
@@ -943,6 +944,37 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
     job.update(|r| r.bytes += size)?;
     Ok(true)
 }
+
+/// Writes `probes.csv` (every probe sample of the run; a resumed job re-simulated the
+/// frames before its interruption, so none is missing) when the scene has probes.
+async fn write_probes(
+    state: &AppState,
+    job: &Arc<Job>,
+    pipeline: FramePipeline,
+) -> Result<(), ApiError> {
+    let dir = job.dir.clone();
+    let size = state
+        .compute
+        .run_as(Priority::Background, move || {
+            let Some(series) = pipeline.simulation().probes() else {
+                return Ok(None);
+            };
+            let csv = series.to_csv();
+            write_atomic(&dir.join(PROBES_FILE), csv.as_bytes())?;
+            Ok(Some(csv.len() as u64))
+        })
+        .await?;
+    if let Some(size) = size {
+        job.update(|r| {
+            r.files.push(PROBES_FILE.to_string());
+            r.bytes += size;
+        })?;
+    }
+    Ok(())
+}
+
+/// The job file with the probe samples, written once the last frame is done.
+pub const PROBES_FILE: &str = "probes.csv";
 
 /// Packs the frame files and `record` (as `job.json`) into `archive.tar`, durably; returns
 /// its size, bytes.

@@ -19,6 +19,7 @@ use super::ids;
 use super::owner::Owner;
 use super::quota::{Quotas, exceeded};
 use toonwater_engine::pipeline::FrameRenderer;
+use toonwater_engine::probes::ProbeSeries;
 use toonwater_engine::scene::{FluidParams, Scene, validate};
 use toonwater_engine::sim::{FrameReport, Health, Simulation};
 
@@ -95,6 +96,9 @@ pub struct Session {
     run: Mutex<(Option<RunMode>, u64)>,
     /// Set when the session is deleted, so streams close.
     pub closed: watch::Sender<bool>,
+    /// Probe samples of the frames completed so far (moved out of the simulation after
+    /// each frame, so reading them never waits for a step); `None`: no probes.
+    probes: Mutex<Option<ProbeSeries>>,
     /// When a request of its owner last named it (or it was created): idle sessions
     /// expire from this (`super::expiry`).
     last_used: Mutex<Instant>,
@@ -140,10 +144,10 @@ impl Session {
                         // a copy now rather than have them wait for the lock.
                         lock(&self.cache).put_snapshot(Arc::new(Snapshot::of(&sim)));
                     }
-                    self.publish(&sim, Some(&report))
+                    self.publish(&mut sim, Some(&report))
                 }
                 Err(e) => {
-                    self.publish(&sim, None);
+                    self.publish(&mut sim, None);
                     return Err(e.into());
                 }
             }
@@ -151,7 +155,12 @@ impl Session {
         Ok((self.status(), false))
     }
 
-    fn publish(&self, sim: &Simulation, report: Option<&FrameReport>) {
+    fn publish(&self, sim: &mut Simulation, report: Option<&FrameReport>) {
+        if let Some(new) = sim.take_probes()
+            && let Some(all) = lock(&self.probes).as_mut()
+        {
+            all.extend(new);
+        }
         {
             let mut s = lock(&self.status);
             s.frame = sim.frame();
@@ -166,6 +175,12 @@ impl Session {
             }
         }
         self.frames.send_replace(sim.frame());
+    }
+
+    /// The probe samples so far, `None` when the scene has no probes; never waits for a
+    /// step.
+    pub fn probes(&self) -> Option<ProbeSeries> {
+        lock(&self.probes).clone()
     }
 
     /// The current frame's particles, from the cache or copied out of the simulation.
@@ -326,6 +341,7 @@ impl Sessions {
             scene,
             fluid: *sim.fluid(),
             frames: watch::Sender::new(sim.frame()),
+            probes: Mutex::new(sim.probes().cloned()),
             sim: Mutex::new(sim),
             status: Mutex::new(status),
             cache: Mutex::new(FrameCache::default()),

@@ -142,6 +142,38 @@ impl Grid {
         }
     }
 
+    /// Calls `visit` with particle ranges that together hold every particle within
+    /// horizontal distance `h` of the vertical line through `(x, y)` (and some beyond it):
+    /// in every z layer of cells, the (at most 3) y rows within reach and in each the run
+    /// of x cells within reach. `h` must not exceed the cell size.
+    pub(crate) fn for_each_column_row(
+        &self,
+        x: f32,
+        y: f32,
+        h: f32,
+        mut visit: impl FnMut(Range<usize>),
+    ) {
+        let (qx, qy) = (x - self.origin.x, y - self.origin.y);
+        let h2 = h * h;
+        let (nx, ny, nz) = (self.dims[0], self.dims[1], self.dims[2]);
+        let cy = axis(qy * self.inv_cell.y, ny);
+        for yr in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+            let g = self.gap(qy, yr, ny);
+            if g * g >= h2 {
+                continue;
+            }
+            let w = (h2 - g * g).sqrt();
+            let x0 = axis((qx - w) * self.inv_cell.x, nx);
+            let x1 = axis((qx + w) * self.inv_cell.x, nx);
+            for z in 0..nz {
+                let row = nx * (yr + ny * z);
+                let a = self.cell_start[row + x0] as usize;
+                let b = self.cell_start[row + x1 + 1] as usize;
+                visit(a..b);
+            }
+        }
+    }
+
     /// The same ranges as [`Grid::for_each_neighbour_row`], collected: at most 9, as
     /// `(start, end)` pairs in the first `count` entries.
     #[inline]
@@ -205,6 +237,35 @@ mod tests {
         for (k, &p) in perm.iter().enumerate() {
             let c = keys[p as usize] as usize;
             assert!((g.cell_start[c] as usize..g.cell_start[c + 1] as usize).contains(&k));
+        }
+    }
+
+    #[test]
+    fn column_rows_hold_every_particle_near_the_line() {
+        let mut g = Grid::new(Vec3::ZERO, Vec3::new(1.0, 0.7, 0.9), 0.1);
+        let mut pos: Vec<Vec3> = (0..3000)
+            .map(|i| {
+                let f = i as f32;
+                Vec3::new(
+                    (f * 0.37).fract(),
+                    (f * 0.61).fract() * 0.7,
+                    (f * 0.11).fract(),
+                )
+            })
+            .collect();
+        // Beyond the top and the side walls: clamped into the border cells.
+        pos.push(Vec3::new(0.42, 0.33, 1.5));
+        pos.push(Vec3::new(0.42, -0.1, 0.3));
+        let (mut keys, mut perm) = (vec![0; pos.len()], Vec::new());
+        g.sort(&pos, &mut keys, &mut perm);
+        let sorted: Vec<Vec3> = perm.iter().map(|&k| pos[k as usize]).collect();
+        for (x, y) in [(0.42, 0.33), (0.0, 0.0), (0.99, 0.69), (0.42, 0.0)] {
+            let mut seen = vec![false; sorted.len()];
+            g.for_each_column_row(x, y, 0.1, |r| r.for_each(|k| seen[k] = true));
+            for (k, p) in sorted.iter().enumerate() {
+                let d2 = (p.x - x).powi(2) + (p.y - y).powi(2);
+                assert!(seen[k] || d2 >= 0.01, "({x}, {y}) misses {p}");
+            }
         }
     }
 

@@ -243,6 +243,21 @@ pub enum Problem {
         /// What is counted, e.g. `emitters`.
         what: &'static str,
     },
+    /// A probe name another probe of the scene already has.
+    #[error("`{name}` is the name of an earlier probe")]
+    DuplicateName {
+        /// The name given.
+        name: String,
+    },
+    /// A probe name that is empty, too long, or has characters other than letters,
+    /// digits, `_`, `-` and `.` (it becomes a CSV column and a JSON key).
+    #[error("must be 1 to {max} letters, digits, `_`, `-` or `.`, got {name:?}")]
+    BadName {
+        /// The name given.
+        name: String,
+        /// Longest allowed, characters.
+        max: usize,
+    },
     /// A knob the scene's quality preset owns was also given.
     #[error("is set by quality \"{}\"; remove it or the quality", quality.name())]
     SetByQuality {

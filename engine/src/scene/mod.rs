@@ -25,12 +25,13 @@ pub use presets::{
 pub use quality::{QualitySettings, apply_quality};
 pub use schema::{
     Block, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Domain, Emitter, Fluid,
-    FluidSphere, Motion, Obstacle, Quality, Scene, Solver, SolverMethod,
+    FluidSphere, Motion, Obstacle, Probe, Quality, Scene, Solver, SolverMethod,
 };
 pub use valid::{FluidParams, Limits, ValidScene};
 pub use validate::{
     MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_MOTION_TIME, MAX_OBSTACLE_SPEED, MAX_OBSTACLES,
-    MAX_SHAPES, MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE, NEIGHBOUR_RANGE, validate,
+    MAX_PROBE_NAME, MAX_PROBES, MAX_SHAPES, MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE,
+    NEIGHBOUR_RANGE, validate,
 };
 
 impl Scene {

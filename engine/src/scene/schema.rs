@@ -45,6 +45,79 @@ pub struct Scene {
     /// spacing, kernel ratio, CFL factor and solver tolerance (see [`Quality`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quality: Option<Quality>,
+    /// Measurements taken from the fluid while it runs (see [`Probe`]); none: no probe
+    /// code runs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub probes: Vec<Probe>,
+    /// Sample the probes every this many substeps; absent: once per frame, at its start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe_every_substeps: Option<u32>,
+}
+
+/// A probe: one number read from the fluid at every sample (docs/scenes.md, "Probes").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Probe {
+    /// Free-surface height above the domain floor on the vertical line at `position`,
+    /// metres: where the kernel colour field of the fluid (mirrored in the floor) first
+    /// falls below one half going up from the floor; 0 where that happens at the floor.
+    Height {
+        /// Column name in outputs (letters, digits, `_`, `-`, `.`).
+        name: String,
+        /// (x, y) of the line, metres.
+        position: [f32; 2],
+    },
+    /// Gauge pressure the fluid exerts at `position` (a point on a wall or obstacle face),
+    /// Pa: the kernel-weighted Shepard average of the particles' pressures around the
+    /// point one kernel radius h along `normal` into the fluid, each carried
+    /// hydrostatically to `position` (Adami, Hu & Adams 2012); 0 with no fluid in reach.
+    /// Sampling off the face skips the layer of particles touching the wall, whose
+    /// pressure the boundary models overstate (docs/validation.md, "Probes").
+    Pressure {
+        /// Column name in outputs.
+        name: String,
+        /// The point, metres.
+        position: [f32; 3],
+        /// The face's normal, pointing into the fluid (normalised internally).
+        normal: [f32; 3],
+    },
+    /// Surge front along `direction`, metres: the largest `direction · x` over particles
+    /// with at least a quarter of a resting particle's neighbours, plus half a spacing
+    /// (the dam-break validation's front); NaN with no such particle.
+    Front {
+        /// Column name in outputs.
+        name: String,
+        /// Direction the front advances in (normalised internally).
+        direction: [f32; 3],
+    },
+}
+
+impl Probe {
+    /// The probe's column name.
+    pub fn name(&self) -> &str {
+        match self {
+            Probe::Height { name, .. }
+            | Probe::Pressure { name, .. }
+            | Probe::Front { name, .. } => name,
+        }
+    }
+
+    /// The kind as written in scenes: `height`, `pressure` or `front`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Probe::Height { .. } => "height",
+            Probe::Pressure { .. } => "pressure",
+            Probe::Front { .. } => "front",
+        }
+    }
+
+    /// Unit of the probe's values: `m` or `Pa`.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Probe::Pressure { .. } => "Pa",
+            _ => "m",
+        }
+    }
 }
 
 /// The simulation box, metres. Its faces are solid walls.

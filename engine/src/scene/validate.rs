@@ -5,8 +5,8 @@ use super::error::{Problem, SceneError};
 use super::lattice;
 use super::quality::apply_quality;
 use super::schema::{
-    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Emitter, Motion, Obstacle, Scene,
-    SolverMethod,
+    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Emitter, Motion, Obstacle, Probe,
+    Scene, SolverMethod,
 };
 use super::valid::{FluidParams, Limits, ValidScene};
 
@@ -29,6 +29,10 @@ pub const MIN_TOLERANCE: f32 = 1e-5;
 pub const MAX_TOLERANCE: f32 = 0.1;
 /// Most `dfsph` solver iterations per substep a scene may allow.
 pub const MAX_ITERATIONS: u32 = 10_000;
+/// Most probes a scene may have; each reads the fluid around it at every sample.
+pub const MAX_PROBES: usize = 256;
+/// Longest probe name, characters.
+pub const MAX_PROBE_NAME: usize = 64;
 
 fn finite(field: &str, v: f32) -> Result<f32, SceneError> {
     if v.is_finite() {
@@ -451,6 +455,82 @@ fn check_obstacle(
     }
 }
 
+/// A finite vector of non-zero length (a direction).
+fn non_zero(field: &str, v: [f32; 3]) -> Result<(), SceneError> {
+    let v = vec3(field, v)?;
+    if v.iter().map(|c| c * c).sum::<f32>() < 1e-12 {
+        return Err(SceneError::invalid(field, Problem::ZeroVector));
+    }
+    Ok(())
+}
+
+/// Checks every probe (a name unique and CSV-safe, a point or line inside the domain, a
+/// direction of non-zero length) and the sampling interval.
+fn check_probes(scene: &Scene, dmin: [f32; 3], dmax: [f32; 3]) -> Result<(), SceneError> {
+    if let Some(n) = scene.probe_every_substeps
+        && (n == 0 || n > MAX_SUBSTEPS)
+    {
+        return Err(SceneError::invalid(
+            "probe_every_substeps",
+            Problem::CountOutOfRange {
+                value: n,
+                min: 1,
+                max: MAX_SUBSTEPS,
+            },
+        ));
+    }
+    for (i, p) in scene.probes.iter().enumerate() {
+        let f = format!("probes[{i}]");
+        let name = p.name();
+        let safe = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+        if name.is_empty() || name.len() > MAX_PROBE_NAME || !name.chars().all(safe) {
+            return Err(SceneError::invalid(
+                format!("{f}.name"),
+                Problem::BadName {
+                    name: name.to_string(),
+                    max: MAX_PROBE_NAME,
+                },
+            ));
+        }
+        if scene.probes[..i].iter().any(|q| q.name() == name) {
+            return Err(SceneError::invalid(
+                format!("{f}.name"),
+                Problem::DuplicateName {
+                    name: name.to_string(),
+                },
+            ));
+        }
+        let inside = |field: String, x: &[f32]| -> Result<(), SceneError> {
+            for (a, &v) in x.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(SceneError::invalid(
+                        field,
+                        Problem::ComponentNotFinite { axis: a, value: v },
+                    ));
+                }
+                if v < dmin[a] || v > dmax[a] {
+                    return Err(SceneError::invalid(
+                        field,
+                        Problem::OutsideDomain { axis: a },
+                    ));
+                }
+            }
+            Ok(())
+        };
+        match p {
+            Probe::Height { position, .. } => inside(format!("{f}.position"), position)?,
+            Probe::Pressure {
+                position, normal, ..
+            } => {
+                inside(format!("{f}.position"), position)?;
+                non_zero(&format!("{f}.normal"), *normal)?;
+            }
+            Probe::Front { direction, .. } => non_zero(&format!("{f}.direction"), *direction)?,
+        }
+    }
+    Ok(())
+}
+
 /// Validates a scene against `limits`, resolving its fluid parameters and counting its
 /// particles without allocating them.
 pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError> {
@@ -495,6 +575,7 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
             "blocks and spheres",
         ),
         ("emitters", scene.emitters.len(), MAX_EMITTERS, "emitters"),
+        ("probes", scene.probes.len(), MAX_PROBES, "probes"),
         (
             "obstacles",
             scene.obstacles.len(),
@@ -523,6 +604,7 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
     for (i, o) in scene.obstacles.iter().enumerate() {
         check_obstacle(i, o, dmin, dmax)?;
     }
+    check_probes(scene, dmin, dmax)?;
 
     let limit = limits.max_particles;
     let mut total: u64 = 0;

@@ -23,13 +23,13 @@
 //!   blow-up checks (substep cap, compression, energy) and their bounds.
 
 mod boundary;
-mod cubic;
+pub(crate) mod cubic;
 mod density;
 mod emitter;
 mod error;
 mod guard;
 pub(crate) mod kernels;
-mod neighbours;
+pub(crate) mod neighbours;
 mod particles;
 mod phases;
 mod report;

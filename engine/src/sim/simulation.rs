@@ -18,6 +18,7 @@ use super::phases::{PhaseTimes, lap};
 use super::report::{FrameReport, Health};
 use super::solver::{Kick, Solver};
 use crate::neighbourhood::Grid;
+use crate::probes::{ProbeSeries, Probes};
 use crate::scene::{
     FluidParams, Limits, Scene, SceneError, SolverMethod, ValidScene, fill, validate,
 };
@@ -56,6 +57,8 @@ pub struct Simulation {
     blocked: u32,
     /// A frame stopped part-way by [`Simulation::step_frame_or_stop`]: where it got to.
     partial: Option<PartialFrame>,
+    /// The scene's probes; `None` (and no probe code run) when it has none.
+    probes: Option<Box<Probes>>,
 }
 
 /// How far a stopped frame got: enough to go on with exactly the substeps it would have
@@ -130,6 +133,7 @@ impl Simulation {
             due: Vec::new(),
             blocked: 0,
             partial: None,
+            probes: Probes::for_scene(&valid),
             particles,
             valid,
         };
@@ -185,6 +189,18 @@ impl Simulation {
     /// docs/scenes.md for its derivation).
     pub fn compression_bound(&self) -> f32 {
         self.guard.compression_bound(self.particles.len())
+    }
+
+    /// The probe samples recorded so far (since the last [`Simulation::take_probes`]);
+    /// `None` when the scene has no probes.
+    pub fn probes(&self) -> Option<&ProbeSeries> {
+        self.probes.as_deref().map(Probes::series)
+    }
+
+    /// Hands over the probe samples recorded so far, leaving an empty series behind;
+    /// `None` when the scene has no probes.
+    pub fn take_probes(&mut self) -> Option<ProbeSeries> {
+        self.probes.as_deref_mut().map(Probes::take_series)
     }
 
     /// The error that stopped the simulation, if it is stopped.
@@ -333,7 +349,7 @@ impl Simulation {
                 self.failed = Some(e.clone());
                 return Err(e);
             }
-            let kick = match self.substep(t, dt) {
+            let kick = match self.substep(t, dt, report.substeps == 0) {
                 Ok(kick) => kick,
                 Err(e) => {
                     self.failed = Some(e.clone());
@@ -387,8 +403,9 @@ impl Simulation {
         }
     }
 
-    /// One substep from `t` to `t + dt` (seconds); returns what the solver's kick did.
-    fn substep(&mut self, t: f64, dt: f64) -> Result<Kick, SimError> {
+    /// One substep from `t` to `t + dt` (seconds), the first of its frame when
+    /// `frame_start`; returns what the solver's kick did.
+    fn substep(&mut self, t: f64, dt: f64, frame_start: bool) -> Result<Kick, SimError> {
         // Moving obstacles: the density sums see them where they are at t, the drift sweeps
         // them from there to t + dt.
         self.collisions.set_substep(t, t + dt);
@@ -416,6 +433,24 @@ impl Simulation {
             &mut self.scratch,
             &mut self.phases,
         );
+        if let Some(probes) = self.probes.as_deref_mut() {
+            // Before the drift: positions, grid, lists, densities and pressures all
+            // belong to time t.
+            let (p, solver) = (&self.particles, &self.solver);
+            let d = &self.valid.scene.domain;
+            probes.on_substep(
+                frame_start,
+                t,
+                &p.position,
+                &p.density,
+                &|i| solver.pressure(i, &p.density),
+                Vec3::from_array(self.valid.scene.gravity),
+                self.valid.fluid.spacing,
+                (d.min[2], d.max[2]),
+                &self.grid,
+                &self.lists,
+            );
+        }
         self.finish_substep(t, dt, &kick)?;
         Ok(kick)
     }

@@ -123,6 +123,7 @@ pub async fn file(
         Some("glb") => "model/gltf-binary",
         Some("tar") => "application/x-tar",
         Some("json") => "application/json",
+        Some("csv") => "text/csv",
         _ => "application/octet-stream",
     };
     serve(path, mime, req).await

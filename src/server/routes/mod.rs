@@ -5,6 +5,7 @@ mod health;
 mod jobs;
 mod outputs;
 mod presets;
+mod probes;
 mod sessions;
 mod web;
 
@@ -32,6 +33,7 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/sessions/{id}/particles", get(outputs::particles)),
         ("/v1/sessions/{id}/mesh.glb", get(outputs::mesh)),
         ("/v1/sessions/{id}/frame.png", get(outputs::frame)),
+        ("/v1/sessions/{id}/probes", get(probes::show)),
         ("/v1/sessions/{id}/stream", get(stream::upgrade)),
         ("/v1/jobs", post(jobs::create).get(jobs::list)),
         ("/v1/jobs/{id}", get(jobs::show).delete(jobs::remove)),

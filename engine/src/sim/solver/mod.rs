@@ -126,6 +126,15 @@ impl Solver {
         }
     }
 
+    /// Pressure of particle i in the last kick, Pa (`density`: the particles' densities
+    /// after it, kg/m³).
+    pub(crate) fn pressure(&self, i: usize, density: &[f32]) -> f32 {
+        match self {
+            Self::Muller2003(m) => m.pressure(i, density),
+            Self::Dfsph(d) => d.pressure(i, density),
+        }
+    }
+
     /// Bytes of heap the solver's state holds.
     pub(crate) fn heap_bytes(&self) -> usize {
         match self {

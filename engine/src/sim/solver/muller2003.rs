@@ -69,6 +69,14 @@ impl Muller2003 {
         }
     }
 
+    /// Pressure of particle i in the last kick, Pa: the state equation on the density it
+    /// read (`density`, or the filtered one when δ > 0). Read by probes only.
+    pub(crate) fn pressure(&self, i: usize, density: &[f32]) -> f32 {
+        let p = &self.params;
+        let rho = self.filtered.get(i).copied().unwrap_or(density[i]);
+        (p.stiffness * (rho - p.rest_density)).max(p.pressure_floor)
+    }
+
     /// Bytes of heap the filtered density holds.
     pub(crate) fn heap_bytes(&self) -> usize {
         self.filtered.capacity() * 4

@@ -210,6 +210,15 @@ impl Dfsph {
         self.params.mass * (k.w(0.0) + fluid + self.walls.at(x).0)
     }
 
+    /// Pressure of particle i in the last substep, Pa: p_i = ρ_i² Σ κ_i/ρ_i over both
+    /// solves' iterations (the velocity update is the SPH pressure force with
+    /// p_i/ρ_i² = κ_i/ρ_i). Read by probes only, between the kick and the next sort.
+    pub(crate) fn pressure(&self, i: usize, density: &[f32]) -> f32 {
+        let kr = self.warm_density.get(i).copied().unwrap_or(0.0)
+            + self.warm_divergence.get(i).copied().unwrap_or(0.0);
+        density[i] * density[i] * kr
+    }
+
     /// Bytes of heap the solver holds.
     pub(crate) fn heap_bytes(&self) -> usize {
         4 * (self.inv_d.capacity()
