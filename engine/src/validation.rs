@@ -20,6 +20,8 @@
 //! [`dam_break_scene_with_gate`] replaces the instantaneous release by a lifted gate, one
 //! release model that can be tested against the same data.
 
+pub mod spheric2;
+
 use crate::scene::{Motion, Obstacle, Quality, Scene, SolverMethod, preset};
 use crate::sim::{SimError, Simulation};
 use std::time::Instant;
@@ -232,6 +234,19 @@ pub fn window_error(front: &[(f64, f64)], window: (f64, f64)) -> f64 {
     sum / points.len() as f64
 }
 
+/// The literature's fixed correction of Martin & Moyce's time origin, dimensionless T:
+/// their gate took time to open, and other solvers compare Z(T + 0.175) with the
+/// experiment (Lethe's dam-break example applies it as `time_correction`). Stated, never
+/// fitted: reported beside the raw error and the best-fit ΔT.
+pub const LITERATURE_TIME_CORRECTION: f64 = 0.175;
+
+/// [`front_error`] of the front delayed by [`LITERATURE_TIME_CORRECTION`].
+pub fn corrected_front_error(front: &[(f64, f64)]) -> f64 {
+    let dt = LITERATURE_TIME_CORRECTION;
+    let delayed: Vec<_> = front.iter().map(|&(t, z)| (t + dt, z)).collect();
+    front_error(&delayed)
+}
+
 /// The delay ΔT ∈ [−1, 1] (steps of 0.001) that minimises the error of the front
 /// delayed by it, Z(T − ΔT) (held at its first value before the start), against the
 /// experiment, with that error. ΔT > 0: the experiment's front lags the simulated one by
@@ -283,6 +298,17 @@ mod tests {
         assert!(front_error(&d) < 1e-12);
         let ahead: Vec<_> = d.iter().map(|&(t, z)| (t, z * 1.1)).collect();
         assert!((front_error(&ahead) - 0.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_literature_correction_is_a_fixed_delay_of_0_175() {
+        let d = martin_moyce();
+        let early: Vec<_> = d
+            .iter()
+            .map(|&(t, z)| (t - LITERATURE_TIME_CORRECTION, z))
+            .collect();
+        assert!(corrected_front_error(&early) < 1e-9);
+        assert!(front_error(&early) > 0.05);
     }
 
     #[test]

@@ -8,6 +8,8 @@ mod simulate;
 mod token;
 mod tradeoff;
 mod tradeoff_plot;
+mod validate;
+mod validate_plot;
 
 use clap::{Parser, Subcommand};
 
@@ -37,6 +39,9 @@ enum Command {
     Presets(presets::Args),
     /// Measure the speed/accuracy trade: dam break × solvers × quality presets.
     Tradeoff(tradeoff::Args),
+    /// Run a validation experiment (`spheric2`: SPHERIC benchmark test 2) and write its
+    /// CSV, plot and table.
+    Validate(validate::Args),
     /// Make a bearer token: its token-file line to stdout, the token to stderr.
     Token(token::Args),
 }
@@ -52,6 +57,7 @@ pub fn run() -> std::process::ExitCode {
         Command::Render(args) => render::run(args),
         Command::Presets(args) => presets::run(args),
         Command::Tradeoff(args) => tradeoff::run(args),
+        Command::Validate(args) => validate::run(args),
         Command::Token(args) => token::run(args),
     };
     match result {

@@ -31,15 +31,15 @@ const H: u32 = 520;
 const TARGET_PCT: f64 = 3.0;
 
 const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
-const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
+pub(super) const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
 const GRID: Rgb<u8> = Rgb([226, 226, 226]);
-const AXIS: Rgb<u8> = Rgb([60, 60, 60]);
+pub(super) const AXIS: Rgb<u8> = Rgb([60, 60, 60]);
 const TARGET: Rgb<u8> = Rgb([90, 90, 90]);
 const SHADE: Rgb<u8> = Rgb([255, 243, 205]);
 const HELD_OUT: Rgb<u8> = Rgb([222, 236, 248]);
-const RED: Rgb<u8> = Rgb([205, 40, 35]);
-const BLUE: Rgb<u8> = Rgb([30, 90, 190]);
-const OTHER: Rgb<u8> = Rgb([110, 110, 110]);
+pub(super) const RED: Rgb<u8> = Rgb([205, 40, 35]);
+pub(super) const BLUE: Rgb<u8> = Rgb([30, 90, 190]);
+pub(super) const OTHER: Rgb<u8> = Rgb([110, 110, 110]);
 
 /// Front error (%) against cost (left) and the fronts Z(T) against the experiment
 /// (right); see the module doc. `experiment` is Martin & Moyce's (T, Z) points.
@@ -52,15 +52,15 @@ pub fn plot(rows: &[PlotPoint], experiment: &[(f64, f64)]) -> RgbImage {
 
 /// A pixel rectangle, `x0..x1` by `y0..y1` (ends excluded).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Rect {
-    x0: i64,
-    y0: i64,
-    x1: i64,
-    y1: i64,
+pub(super) struct Rect {
+    pub(super) x0: i64,
+    pub(super) y0: i64,
+    pub(super) x1: i64,
+    pub(super) y1: i64,
 }
 
 impl Rect {
-    fn new(x: i64, y: i64, w: i64, h: i64) -> Rect {
+    pub(super) fn new(x: i64, y: i64, w: i64, h: i64) -> Rect {
         Rect {
             x0: x,
             y0: y,
@@ -75,7 +75,7 @@ impl Rect {
         self.x0 >= outer.x0 && self.y0 >= outer.y0 && self.x1 <= outer.x1 && self.y1 <= outer.y1
     }
     /// The rectangle one pixel in on every side (a plot area inside its frame line).
-    fn inset(&self) -> Rect {
+    pub(super) fn inset(&self) -> Rect {
         Rect {
             x0: self.x0 + 1,
             y0: self.y0 + 1,
@@ -87,13 +87,13 @@ impl Rect {
 
 /// An image with a clip rectangle: what is drawn outside the clip is dropped, so data
 /// marks stay inside their plot area.
-struct Canvas {
-    img: RgbImage,
-    clip: Rect,
+pub(super) struct Canvas {
+    pub(super) img: RgbImage,
+    pub(super) clip: Rect,
 }
 
 impl Canvas {
-    fn new(w: u32, h: u32) -> Canvas {
+    pub(super) fn new(w: u32, h: u32) -> Canvas {
         Canvas {
             img: RgbImage::from_pixel(w, h, WHITE),
             clip: Rect::new(0, 0, w as i64, h as i64),
@@ -107,14 +107,14 @@ impl Canvas {
             self.img.put_pixel(x as u32, y as u32, c);
         }
     }
-    fn fill(&mut self, r: Rect, c: Rgb<u8>) {
+    pub(super) fn fill(&mut self, r: Rect, c: Rgb<u8>) {
         for y in r.y0..r.y1 {
             for x in r.x0..r.x1 {
                 self.put(x, y, c);
             }
         }
     }
-    fn frame(&mut self, r: Rect, c: Rgb<u8>) {
+    pub(super) fn frame(&mut self, r: Rect, c: Rgb<u8>) {
         self.fill(Rect { y1: r.y0 + 1, ..r }, c);
         self.fill(Rect { y0: r.y1 - 1, ..r }, c);
         self.fill(Rect { x1: r.x0 + 1, ..r }, c);
@@ -134,7 +134,13 @@ impl Canvas {
     }
     /// A polyline through pixel points, `width` px thick; `dash` = (on, off) lengths in
     /// px, the pattern running on along the whole line. A non-finite point breaks it.
-    fn polyline(&mut self, pts: &[(f64, f64)], c: Rgb<u8>, width: i64, dash: Option<(f64, f64)>) {
+    pub(super) fn polyline(
+        &mut self,
+        pts: &[(f64, f64)],
+        c: Rgb<u8>,
+        width: i64,
+        dash: Option<(f64, f64)>,
+    ) {
         let mut run = 0.0;
         for seg in pts.windows(2) {
             let ((ax, ay), (bx, by)) = (seg[0], seg[1]);
@@ -159,11 +165,11 @@ impl Canvas {
         }
     }
     /// Text with its top-left corner at (x, y); each glyph is 8 px square times `scale`.
-    fn text(&mut self, x: i64, y: i64, s: &str, scale: i64, c: Rgb<u8>) {
+    pub(super) fn text(&mut self, x: i64, y: i64, s: &str, scale: i64, c: Rgb<u8>) {
         self.glyphs(s, scale, |gx, gy| (x + gx, y + gy), c);
     }
     /// Text turned a quarter left (read bottom to top), starting at (x, y_bottom).
-    fn text_up(&mut self, x: i64, y_bottom: i64, s: &str, scale: i64, c: Rgb<u8>) {
+    pub(super) fn text_up(&mut self, x: i64, y_bottom: i64, s: &str, scale: i64, c: Rgb<u8>) {
         self.glyphs(s, scale, |gx, gy| (x + gy, y_bottom - gx), c);
     }
     fn glyphs(&mut self, s: &str, scale: i64, at: impl Fn(i64, i64) -> (i64, i64), c: Rgb<u8>) {
@@ -213,27 +219,27 @@ fn glyph(ch: char) -> [u8; 8] {
 }
 
 /// Width of `s` in pixels at `scale`.
-fn text_w(s: &str, scale: i64) -> i64 {
+pub(super) fn text_w(s: &str, scale: i64) -> i64 {
     s.chars().count() as i64 * 8 * scale
 }
 
 /// Data ranges mapped onto a plot area; `x` is in log10 units when `log_x`.
-struct Axes {
-    area: Rect,
-    x: (f64, f64),
-    y: (f64, f64),
-    log_x: bool,
+pub(super) struct Axes {
+    pub(super) area: Rect,
+    pub(super) x: (f64, f64),
+    pub(super) y: (f64, f64),
+    pub(super) log_x: bool,
 }
 
 impl Axes {
     /// Pixel column of data value `v` (fractional).
-    fn px(&self, v: f64) -> f64 {
+    pub(super) fn px(&self, v: f64) -> f64 {
         let v = if self.log_x { v.log10() } else { v };
         let (a, b) = (self.area.x0 as f64, (self.area.x1 - 1) as f64);
         a + (v - self.x.0) / (self.x.1 - self.x.0) * (b - a)
     }
     /// Pixel row of data value `v` (fractional; rows grow downwards).
-    fn py(&self, v: f64) -> f64 {
+    pub(super) fn py(&self, v: f64) -> f64 {
         let (a, b) = (self.area.y0 as f64, (self.area.y1 - 1) as f64);
         b - (v - self.y.0) / (self.y.1 - self.y.0) * (b - a)
     }
@@ -252,7 +258,7 @@ fn area(p: i64) -> Rect {
 }
 
 /// A round tick step (1, 2, 2.5 or 5 × 10^k) giving at most `max_ticks` steps over `span`.
-fn nice_step(span: f64, max_ticks: f64) -> f64 {
+pub(super) fn nice_step(span: f64, max_ticks: f64) -> f64 {
     let raw = (span / max_ticks).max(1e-12);
     let mag = 10f64.powf(raw.log10().floor());
     [1.0, 2.0, 2.5, 5.0, 10.0]
@@ -288,7 +294,7 @@ fn decade_label(k: i32) -> String {
 }
 
 /// Linear y ticks every `step` from `y.0` to `y.1`: grid lines and labels.
-fn y_ticks(c: &mut Canvas, ax: &Axes, step: f64) {
+pub(super) fn y_ticks(c: &mut Canvas, ax: &Axes, step: f64) {
     let n = ((ax.y.1 - ax.y.0) / step + 1e-9).floor() as i64;
     for k in 0..=n {
         let v = ax.y.0 + k as f64 * step;
@@ -308,7 +314,7 @@ fn y_ticks(c: &mut Canvas, ax: &Axes, step: f64) {
 }
 
 /// Linear x ticks every `step`, as [`y_ticks`].
-fn x_ticks(c: &mut Canvas, ax: &Axes, step: f64) {
+pub(super) fn x_ticks(c: &mut Canvas, ax: &Axes, step: f64) {
     let n = ((ax.x.1 - ax.x.0) / step + 1e-9).floor() as i64;
     for k in 0..=n {
         let v = ax.x.0 + k as f64 * step;

@@ -38,6 +38,11 @@ pub const PRESETS: &[Preset] = &[
         json: include_str!("presets/splishsplash_dam_break.json"),
     },
     Preset {
+        name: "spheric_test2",
+        summary: "SPHERIC benchmark test 2 (MARIN): a 0.55 m column released along a 3.22 m tank into a box, with its 4 height probes and 8 pressure sensors",
+        json: include_str!("presets/spheric_test2.json"),
+    },
+    Preset {
         name: "paper",
         summary: "the paper's parameters (Kelager 2006 set, k = 3) with about 9,000 particles, 11 cm deep",
         json: include_str!("presets/paper.json"),

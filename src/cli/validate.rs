@@ -1,0 +1,130 @@
+//! `toonwater validate spheric2 [--quality Q] [--solver S] --out DIR`: SPHERIC benchmark
+//! test 2 against the MARIN measurements. Writes `spheric2_{solver}_{quality}.csv` (the
+//! probe samples), `.png` (H1–H4 and P1, P3, P5, P7 against the experiment) and `.md` (the
+//! scores table), and prints the table.
+
+use anyhow::Context as _;
+use std::fmt::Write as _;
+use toonwater_engine::scene::{Quality, SolverMethod};
+use toonwater_engine::validation::spheric2::{self, Experiment, Run, Scores};
+
+/// Arguments of `validate`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The experiment: `spheric2`.
+    experiment: String,
+    /// `draft`, `preview` or `final` (the benchmark's 55/30 cm spacing).
+    #[arg(long, default_value = "draft")]
+    quality: String,
+    /// `dfsph` or `muller2003`.
+    #[arg(long, default_value = "dfsph")]
+    solver: String,
+    /// Simulated seconds (the benchmark's 6 by default).
+    #[arg(long, default_value_t = spheric2::SCORE_WINDOW.1)]
+    duration: f64,
+    /// Directory the CSV, plot and table go to (created if missing).
+    #[arg(long)]
+    out: std::path::PathBuf,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.experiment != "spheric2" {
+        anyhow::bail!("unknown experiment `{}`; known: spheric2", args.experiment);
+    }
+    let quality = Quality::ALL
+        .into_iter()
+        .find(|q| q.name() == args.quality)
+        .with_context(|| format!("--quality `{}`: want draft, preview or final", args.quality))?;
+    let method = match args.solver.as_str() {
+        "dfsph" => SolverMethod::Dfsph,
+        "muller2003" => SolverMethod::Muller2003,
+        other => anyhow::bail!("--solver `{other}`: want dfsph or muller2003"),
+    };
+    if !(args.duration > 0.0 && args.duration <= 10.0) {
+        anyhow::bail!("--duration {}: want (0, 10] s", args.duration);
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create --out {}", args.out.display()))?;
+    let scene = spheric2::scene(method, quality);
+    println!(
+        "spheric2 {} {}: spacing {:.4} m, {} s",
+        args.solver,
+        args.quality,
+        spheric2::spacing(quality),
+        args.duration
+    );
+    let run = spheric2::run(&scene, args.duration)
+        .with_context(|| format!("spheric2 {} {}", args.solver, args.quality))?;
+    let exp = Experiment::marin();
+    let scores = spheric2::score(&run.series, &exp);
+    let stem = format!("spheric2_{}_{}", args.solver, args.quality);
+    let table = table(&args.solver, &args.quality, &run, &scores);
+    print!("{table}");
+    let write = |ext: &str, bytes: &[u8]| -> anyhow::Result<()> {
+        let path = args.out.join(format!("{stem}.{ext}"));
+        std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+        Ok(())
+    };
+    write("csv", run.series.to_csv().as_bytes())?;
+    write("md", table.as_bytes())?;
+    let title = format!("SPHERIC test 2, {} {}", args.solver, args.quality);
+    let img = super::validate_plot::plot(&title, &run.series, &exp);
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .context("cannot encode the plot")?;
+    write("png", &png)
+}
+
+/// The scores as a Markdown table, with the run's cost.
+fn table(solver: &str, quality: &str, run: &Run, s: &Scores) -> String {
+    let ms = |t: Option<f64>| t.map_or("never".to_string(), |t| format!("{:.0}", 1e3 * t));
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "SPHERIC test 2, {solver} {quality}: {} particles, {:.2} s simulated in {:.1} s wall \
+         ({:.1} wall s per simulated s), {} substeps\n",
+        run.particles,
+        run.simulated,
+        run.wall,
+        run.wall / run.simulated.max(1e-9),
+        run.substeps
+    );
+    let _ = writeln!(
+        out,
+        "| probe | arrival sim ms | arrival exp ms | Δ ms | mean abs ΔH cm |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|---|");
+    for (name, dh) in &s.mean_abs_dh {
+        let arrival = s.arrivals.iter().find(|a| a.0 == *name);
+        let (sim, exp, delta) = match arrival {
+            Some(&(_, a, b)) => (
+                ms(a),
+                ms(b),
+                match (a, b) {
+                    (Some(a), Some(b)) => format!("{:+.0}", 1e3 * (a - b)),
+                    _ => "—".into(),
+                },
+            ),
+            None => ("—".into(), "—".into(), "—".into()),
+        };
+        let _ = writeln!(
+            out,
+            "| {name} | {sim} | {exp} | {delta} | {:.2} |",
+            100.0 * dh
+        );
+    }
+    let (p, t) = s.p1_peak;
+    let (pe, te) = s.p1_peak_exp;
+    let _ = writeln!(
+        out,
+        "\nP1 impact peak: {:.0} Pa at {:.0} ms (experiment {:.0} Pa at {:.0} ms; {:+.0} %, {:+.0} ms)",
+        p,
+        1e3 * t,
+        pe,
+        1e3 * te,
+        100.0 * (p / pe - 1.0),
+        1e3 * (t - te)
+    );
+    out
+}
