@@ -9,6 +9,8 @@ mod token;
 mod tradeoff;
 mod tradeoff_plot;
 mod worker;
+mod validate;
+mod validate_plot;
 
 use clap::{Parser, Subcommand};
 
@@ -40,6 +42,9 @@ enum Command {
     Tradeoff(tradeoff::Args),
     /// Run distributed jobs' tasks from the database (`--database-url`, `--store-url`).
     Worker(worker::Args),
+    /// Run a validation experiment (`spheric2`: SPHERIC benchmark test 2) and write its
+    /// CSV, plot and table.
+    Validate(validate::Args),
     /// Make a bearer token: its token-file line to stdout, the token to stderr.
     Token(token::Args),
 }
@@ -55,6 +60,7 @@ pub fn run() -> std::process::ExitCode {
         Command::Render(args) => render::run(args),
         Command::Presets(args) => presets::run(args),
         Command::Tradeoff(args) => tradeoff::run(args),
+        Command::Validate(args) => validate::run(args),
         Command::Token(args) => token::run(args),
         Command::Worker(args) => worker::run(args),
     };

@@ -26,13 +26,13 @@
 
 mod boundary;
 mod checkpoint;
-mod cubic;
+pub(crate) mod cubic;
 mod density;
 mod emitter;
 mod error;
 mod guard;
 pub(crate) mod kernels;
-mod neighbours;
+pub(crate) mod neighbours;
 mod particles;
 mod phases;
 mod report;

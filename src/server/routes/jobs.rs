@@ -210,6 +210,7 @@ fn mime_of(name: &str) -> &'static str {
         Some("glb") => "model/gltf-binary",
         Some("tar") => "application/x-tar",
         Some("json") => "application/json",
+        Some("csv") => "text/csv",
         _ => "application/octet-stream",
     }
 }
