@@ -8,9 +8,9 @@ mod simulate;
 mod token;
 mod tradeoff;
 mod tradeoff_plot;
-mod worker;
 mod validate;
 mod validate_plot;
+mod worker;
 
 use clap::{Parser, Subcommand};
 
