@@ -16,6 +16,7 @@ use crate::server::ids;
 use crate::server::jobs::{JobRecord, JobSpec, JobState, check, too_many_jobs};
 use crate::server::owner::Owner;
 use crate::server::quota::{Quotas, exceeded};
+use crate::server::scene_input::resolve_scene;
 
 /// How the API node plans jobs.
 #[derive(Clone, Copy, Debug)]
@@ -139,6 +140,20 @@ impl Farm {
         tokio::task::spawn_blocking(move || check(&spec2, &limits2))
             .await
             .map_err(|e| ApiError::Internal(e.to_string()))??;
+        // Probe samples live in the simulation across a whole run; segments on different
+        // workers would each hold only their own frames'. Refused rather than dropped.
+        let (scene, prefix) = resolve_scene(
+            spec.preset.as_deref(),
+            spec.scene.as_ref(),
+            spec.overrides.as_ref(),
+        )?;
+        if !scene.probes.is_empty() {
+            return Err(ApiError::field(
+                format!("{prefix}.probes"),
+                "the distributed mode does not collect probes.csv yet; run a job with probes on \
+                 a server without --database-url",
+            ));
+        }
         self.admit(owner, limits, quotas).await?;
         let id = ids::random_id('j')?;
         let job_limits = JobLimits {
