@@ -97,11 +97,12 @@ fn preset_with(name: &str, method: SolverMethod) -> Scene {
 const BOTH: [SolverMethod; 2] = [SolverMethod::Muller2003, SolverMethod::Dfsph];
 
 /// The presets the tests below cover, in listing order.
-const COVERED: [&str; 5] = [
+const COVERED: [&str; 6] = [
     "dam_break",
     "drop",
     "fountain",
     "splishsplash_dam_break",
+    "spheric_test2",
     "paper",
 ];
 
@@ -145,6 +146,13 @@ fn paper_resumes_exactly_with_both_solvers() {
 fn splishsplash_dam_break_resumes_exactly_with_both_solvers() {
     for m in BOTH {
         assert_resume_is_exact(&preset_with("splishsplash_dam_break", m), 2, 1);
+    }
+}
+
+#[test]
+fn spheric_test2_resumes_exactly_with_both_solvers() {
+    for m in BOTH {
+        assert_resume_is_exact(&preset_with("spheric_test2", m), 3, 1);
     }
 }
 
