@@ -1,6 +1,7 @@
 //! Issue 15's end-to-end check, with real processes on loopback: one API node and three
 //! workers on PostgreSQL and a `file://` store render a job; one worker is killed with
-//! SIGKILL mid-task and the API node is killed and started again once; the job completes
+//! SIGKILL mid-task (frozen first, and killed only while its task is still its own) and
+//! the API node is killed and started again once; the job completes
 //! and its archive is byte-identical to a single-process (embedded) run of the same job.
 //! Ignored without a database: `.ci/run` starts one and runs it by name.
 
@@ -74,6 +75,15 @@ fn worker(name: &str, envs: &[(&str, String)]) -> Proc {
     )
 }
 
+fn signal(sig: &str, pid: &str) {
+    let ok = Command::new("kill")
+        .args([sig, pid])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill {sig} {pid}");
+}
+
 async fn get(client: &reqwest::Client, url: &str) -> Value {
     client.get(url).send().await.unwrap().json().await.unwrap()
 }
@@ -139,30 +149,45 @@ async fn three_workers_survive_a_killed_worker_and_a_restarted_api_node_byte_ide
         .unwrap();
     let id = created["id"].as_str().unwrap().to_owned();
 
-    // Kill a worker while it holds a render task (after at least one render is done, so
-    // the job is well under way).
+    // Kill a worker while it holds a task, once the job is under way. The worker is
+    // frozen (SIGSTOP) first and killed (SIGKILL) only if its task is still running as
+    // its attempt: then the kill is certainly mid-task, however fast tasks are.
     let start = Instant::now();
-    let victim = loop {
+    let (victim, mut killed) = loop {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no worker caught mid-task"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+        let job = get(&client, &format!("{base}/v1/jobs/{id}")).await;
+        if job["progress"]["segments_done"].as_u64().unwrap() < 1 {
+            continue;
+        }
         let w = get(&client, &format!("{base}/v1/workers")).await;
-        let busy = w["workers"]
+        let Some(busy) = w["workers"]
             .as_array()
             .unwrap()
             .iter()
-            .find(|w| w["current_task"]["kind"] == "render");
+            .find(|w| w["current_task"].is_object())
+        else {
+            continue;
+        };
+        let name = busy["id"].as_str().unwrap().to_owned();
+        let task = busy["current_task"]["id"].as_i64().unwrap();
+        let at = workers.iter().position(|(n, _)| *n == name).unwrap();
+        let pid = workers[at].1.0.id().to_string();
+        signal("-STOP", &pid);
         let job = get(&client, &format!("{base}/v1/jobs/{id}")).await;
-        if let Some(busy) = busy
-            && job["progress"]["renders_done"].as_u64().unwrap() >= 1
-        {
-            break busy["id"].as_str().unwrap().to_owned();
+        let held =
+            job["tasks"].as_array().unwrap().iter().any(|t| {
+                t["id"] == task && t["state"] == "running" && t["worker"] == name.as_str()
+            });
+        if held {
+            let (_, proc_) = workers.remove(at);
+            break (name, proc_);
         }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "no busy worker: {w}"
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
+        signal("-CONT", &pid);
     };
-    let at = workers.iter().position(|(n, _)| *n == victim).unwrap();
-    let (_, mut killed) = workers.remove(at);
     killed.0.kill().unwrap(); // SIGKILL
     killed.0.wait().unwrap();
 
