@@ -1015,7 +1015,7 @@ components:
             running: { type: integer, description: Tasks running now. }
             failed_attempts: { type: integer, description: Attempts that failed or whose lease ran out. }
         tasks:
-          description: Distributed mode, `GET /v1/jobs/{id}` only: every task in plan order.
+          description: "Distributed mode, `GET /v1/jobs/{id}` only: every task in plan order."
           type: array
           items: { $ref: "#/components/schemas/Task" }
     Task:
