@@ -1,6 +1,6 @@
 #!/bin/sh
 # job.sh: submit a render job, show its progress while polling, and download the archive
-# (every written frame and job.json) when it is done.
+# (every written frame and manifest.json) when it is done.
 #
 # Usage: job.sh [PRESET | SCENE.json]
 #

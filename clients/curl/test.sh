@@ -68,7 +68,7 @@ echo "--- job.sh"
 FRAMES=6 EVERY=3 WIDTH=96 HEIGHT=64 POLL=0.2 OUT="$work/job.tar" "$here/job.sh" drop
 mkdir -p "$work/job" && tar -xf "$work/job.tar" -C "$work/job"
 ls "$work/job"
-[ -f "$work/job/job.json" ] || { echo "no job.json in the archive" >&2; exit 1; }
+[ -f "$work/job/manifest.json" ] || { echo "no manifest.json in the archive" >&2; exit 1; }
 check png 96 64 "$work"/job/*.png
 check glb 0 0 "$work"/job/*.glb
 

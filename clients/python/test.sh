@@ -50,11 +50,11 @@ for m in got:
     g = parse_glb(m.payload)
     assert g["asset"]["version"] == "2.0" and g["meshes"], g.keys()
 
-# Job: done, all frames, archive with job.json and the pngs/glbs.
+# Job: done, all frames, archive with manifest.json and the pngs/glbs.
 record, names = run_job.main(["--url", url, "--preset", "drop", "--frames", "6", "--every",
                               "3", "--width", "96", "--height", "64", "--out", "job"])
 assert record["state"] == "done" and record["frames_done"] == 6, record
-assert "job.json" in [os.path.basename(n) for n in names], names
+assert "manifest.json" in [os.path.basename(n) for n in names], names
 pngs = [n for n in names if n.endswith(".png")]
 glbs = [n for n in names if n.endswith(".glb")]
 assert len(pngs) >= 2 and len(glbs) >= 2, names
