@@ -2,21 +2,19 @@
 //! with every task's state, attempts and worker, cancel and delete, resume (finished
 //! tasks are kept), and downloads streamed from the store.
 
-use axum::http::StatusCode;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use sqlx::Row;
 
-use super::Farm;
 use super::exec::JobLimits;
 use super::plan::{self, Kind, frame_files, written_frames};
+use super::{Farm, db};
 use crate::server::config::ServerLimits;
 use crate::server::error::ApiError;
 use crate::server::ids;
 use crate::server::jobs::{JobRecord, JobSpec, JobState, check, too_many_jobs};
 use crate::server::owner::Owner;
 use crate::server::quota::{Quotas, exceeded};
-use crate::server::scene_input::resolve_scene;
 
 /// How the API node plans jobs.
 #[derive(Clone, Copy, Debug)]
@@ -90,17 +88,6 @@ pub enum Submitted {
     Replayed(FarmRecord),
 }
 
-fn db(e: sqlx::Error) -> ApiError {
-    match e {
-        sqlx::Error::PoolTimedOut => ApiError::Status {
-            status: StatusCode::SERVICE_UNAVAILABLE,
-            code: "unavailable",
-            message: "the database is not answering; try again".into(),
-        },
-        e => ApiError::Internal(format!("database: {e}")),
-    }
-}
-
 /// The longest `Idempotency-Key` accepted, bytes.
 pub const MAX_IDEMPOTENCY_KEY: usize = 255;
 
@@ -137,16 +124,11 @@ impl Farm {
         }
         let spec2 = spec.clone();
         let limits2 = limits.clone();
-        tokio::task::spawn_blocking(move || check(&spec2, &limits2))
+        let (scene, prefix) = tokio::task::spawn_blocking(move || check(&spec2, &limits2))
             .await
             .map_err(|e| ApiError::Internal(e.to_string()))??;
         // Probe samples live in the simulation across a whole run; segments on different
         // workers would each hold only their own frames'. Refused rather than dropped.
-        let (scene, prefix) = resolve_scene(
-            spec.preset.as_deref(),
-            spec.scene.as_ref(),
-            spec.overrides.as_ref(),
-        )?;
         if !scene.probes.is_empty() {
             return Err(ApiError::field(
                 format!("{prefix}.probes"),

@@ -83,3 +83,17 @@ impl Farm {
         Ok(Some(Farm { pool, store }))
     }
 }
+
+/// A database error as the API answers it: 503 while the pool cannot get a connection
+/// (the database is away: try again), else 500 with the detail in the log.
+pub(crate) fn db(e: sqlx::Error) -> crate::server::error::ApiError {
+    use crate::server::error::ApiError;
+    match e {
+        sqlx::Error::PoolTimedOut => ApiError::Status {
+            status: axum::http::StatusCode::SERVICE_UNAVAILABLE,
+            code: "unavailable",
+            message: "the database is not answering; try again".into(),
+        },
+        e => ApiError::Internal(format!("database: {e}")),
+    }
+}

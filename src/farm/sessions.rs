@@ -4,7 +4,7 @@
 
 use sqlx::Row;
 
-use super::Farm;
+use super::{Farm, db};
 use crate::server::error::ApiError;
 use crate::server::owner::Owner;
 
@@ -30,10 +30,6 @@ pub struct NodeSession {
     pub owner: String,
     /// Latest checkpoint's key.
     pub checkpoint: String,
-}
-
-fn db(e: sqlx::Error) -> ApiError {
-    ApiError::Internal(format!("database: {e}"))
 }
 
 fn store(e: super::store::StoreError) -> ApiError {

@@ -4,7 +4,7 @@
 use serde::Serialize;
 use sqlx::Row;
 
-use super::Farm;
+use super::{Farm, db};
 use crate::server::error::ApiError;
 
 /// One worker as listed.
@@ -50,7 +50,7 @@ impl Farm {
         )
         .fetch_all(&self.pool)
         .await
-        .map_err(|e| ApiError::Internal(format!("database: {e}")))?;
+        .map_err(db)?;
         Ok(rows
             .into_iter()
             .map(|r| {

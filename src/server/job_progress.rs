@@ -12,10 +12,9 @@ use serde_json::Value;
 use tokio::time::Instant;
 
 use super::AppState;
-use super::config::Limit;
 use super::error::ApiError;
 use super::owner::Owner;
-use super::ws_guard::{Budget, FLUSH_TIMEOUT, PING_AFTER, READ_TIMEOUT, close_for};
+use super::ws_guard::{Budget, PING_AFTER, READ_TIMEOUT, close_for, flushed, stream_permit};
 
 /// How often the record is read for changes.
 pub const POLL: Duration = Duration::from_millis(250);
@@ -40,17 +39,7 @@ pub async fn upgrade(
     ws: WebSocketUpgrade,
 ) -> Result<Response, ApiError> {
     record(&state, &id, &owner).await?;
-    let permit = state.streams.clone().try_acquire_owned().map_err(|_| {
-        ApiError::limit(
-            Limit::MaxStreams,
-            None,
-            state.config.limits.max_streams as u64,
-            format!(
-                "{} streams are open, the limit",
-                state.config.limits.max_streams
-            ),
-        )
-    })?;
+    let permit = stream_permit(&state)?;
     Ok(ws
         .max_message_size(64 << 10)
         .on_upgrade(move |socket| async move {
@@ -132,8 +121,4 @@ async fn serve(mut socket: WebSocket, state: &AppState, id: &str, owner: &Owner)
         };
         let _ = flushed(socket.send(Message::Close(Some(frame)))).await;
     }
-}
-
-async fn flushed(f: impl Future<Output = Result<(), axum::Error>>) -> bool {
-    matches!(tokio::time::timeout(FLUSH_TIMEOUT, f).await, Ok(Ok(())))
 }

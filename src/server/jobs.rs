@@ -734,7 +734,11 @@ impl Jobs {
 }
 
 /// Checks a job spec against the limits and the scene validator: 422 naming the field.
-pub fn check(spec: &JobSpec, limits: &ServerLimits) -> Result<(), ApiError> {
+/// Returns its resolved scene and the field the scene came from (`preset`, `scene`, …).
+pub fn check(
+    spec: &JobSpec,
+    limits: &ServerLimits,
+) -> Result<(toonwater_engine::scene::Scene, &'static str), ApiError> {
     if spec.frames == 0 {
         return Err(ApiError::field("frames", "must be at least 1"));
     }
@@ -773,7 +777,7 @@ pub fn check(spec: &JobSpec, limits: &ServerLimits) -> Result<(), ApiError> {
             other => other,
         })?;
     spec.frame_params(limits.max_image_pixels)?;
-    Ok(())
+    Ok((scene, prefix))
 }
 
 /// `owner_max_stored_bytes` is reached with `held` bytes.

@@ -123,21 +123,7 @@ impl Inner {
         let Some((row_owner, frame, bytes)) = farm.adoptable(id, owner).await? else {
             return Err(missing);
         };
-        let state = self.clone();
-        let id2 = id.to_owned();
-        let restored = self
-            .compute
-            .run(move || {
-                let limits = state.config.limits.scene_limits();
-                let sim = crate::farm::state::load(&bytes, &limits).map_err(ApiError::Conflict)?;
-                state.sessions.restore_blocking(
-                    sim,
-                    Some(id2),
-                    &owner::Owner::of_record(&row_owner),
-                )
-            })
-            .await;
-        match restored {
+        match self.restore_session(bytes, id, &row_owner).await {
             Ok(session) => {
                 farm.claim_session(id, &self.node).await?;
                 tracing::info!(session = %id, frame, "session adopted from its checkpoint");
@@ -147,6 +133,36 @@ impl Inner {
             Err(ApiError::Conflict(_)) => self.sessions.get(id, owner),
             Err(e) => Err(e),
         }
+    }
+
+    /// Restores a checkpoint as session `id` of the owner named `owner` (on the compute
+    /// pool): the one way in for a restart's and an adoption's sessions.
+    pub async fn restore_session(
+        self: &Arc<Self>,
+        bytes: Vec<u8>,
+        id: &str,
+        owner: &str,
+    ) -> Result<Arc<sessions::Session>, ApiError> {
+        let (state, id, owner) = (self.clone(), id.to_owned(), owner::Owner::of_record(owner));
+        self.compute
+            .run(move || {
+                let limits = state.config.limits.scene_limits();
+                let sim = crate::farm::state::load(&bytes, &limits).map_err(ApiError::Conflict)?;
+                state.sessions.restore_blocking(sim, Some(id), &owner)
+            })
+            .await
+    }
+
+    /// Stores the current frame of `session` as its latest checkpoint (distributed mode).
+    pub async fn checkpoint_session(
+        &self,
+        farm: &crate::farm::Farm,
+        session: &Arc<sessions::Session>,
+    ) -> Result<crate::farm::sessions::Saved, ApiError> {
+        let s = session.clone();
+        let (frame, bytes) = self.compute.run(move || s.checkpoint_blocking()).await?;
+        farm.save_session(&session.id, &session.owner, &self.node, frame, bytes)
+            .await
     }
 
     /// Deletes session `id` if `owner` sees it (404 otherwise) and drops its cached
@@ -260,24 +276,13 @@ async fn restore_sessions(state: &AppState) {
     };
     for row in rows {
         let bytes = match farm.store.get(&row.checkpoint).await {
-            Ok(b) => b,
+            Ok(b) => b.to_vec(),
             Err(e) => {
                 tracing::warn!(session = %row.id, error = %e, "cannot read its checkpoint");
                 continue;
             }
         };
-        let s = state.clone();
-        let (id, owner) = (row.id.clone(), row.owner.clone());
-        let restored = state
-            .compute
-            .run(move || {
-                let limits = s.config.limits.scene_limits();
-                let sim = crate::farm::state::load(&bytes, &limits).map_err(ApiError::Conflict)?;
-                s.sessions
-                    .restore_blocking(sim, Some(id), &owner::Owner::of_record(&owner))
-            })
-            .await;
-        match restored {
+        match state.restore_session(bytes, &row.id, &row.owner).await {
             Ok(session) => {
                 tracing::info!(session = %session.id, frame = session.status().frame, "session restored")
             }

@@ -28,13 +28,12 @@ use axum::response::Response;
 use serde::Deserialize;
 
 use super::AppState;
-use super::config::Limit;
 use super::error::ApiError;
 use super::extract::ApiQuery;
 use super::outputs::{MeshQuery, mesh_glb, particles_binary, snapshot};
 use super::render::{FrameParams, FrameQuery, frame_png};
 use super::sessions::Session;
-use super::ws_guard::{Budget, FLUSH_TIMEOUT, PING_AFTER, READ_TIMEOUT, close_for};
+use super::ws_guard::{Budget, PING_AFTER, READ_TIMEOUT, close_for, flushed, stream_permit};
 
 /// Magic of every stream message.
 pub const MAGIC: &[u8; 4] = b"TWS1";
@@ -142,17 +141,7 @@ pub async fn upgrade(
         style: q.style.clone(),
     }
     .check(state.config.limits.max_image_pixels)?;
-    let permit = state.streams.clone().try_acquire_owned().map_err(|_| {
-        ApiError::limit(
-            Limit::MaxStreams,
-            None,
-            state.config.limits.max_streams as u64,
-            format!(
-                "{} streams are open, the limit",
-                state.config.limits.max_streams
-            ),
-        )
-    })?;
+    let permit = stream_permit(&state)?;
     Ok(ws
         .max_message_size(64 << 10)
         .on_upgrade(move |socket| async move {
@@ -296,11 +285,6 @@ async fn serve(
 
 fn away(why: &str) -> End {
     End::Close(close_code::AWAY, why.to_string())
-}
-
-/// Whether a send or flush finished within [`FLUSH_TIMEOUT`].
-async fn flushed(f: impl Future<Output = Result<(), axum::Error>>) -> bool {
-    matches!(tokio::time::timeout(FLUSH_TIMEOUT, f).await, Ok(Ok(())))
 }
 
 /// One message of the current frame: header and payload.

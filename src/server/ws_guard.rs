@@ -70,6 +70,26 @@ pub fn close_for(err: axum::Error) -> Option<(u16, String)> {
     }
 }
 
+/// Whether a send or flush finished within [`FLUSH_TIMEOUT`].
+pub async fn flushed(f: impl Future<Output = Result<(), axum::Error>>) -> bool {
+    matches!(tokio::time::timeout(FLUSH_TIMEOUT, f).await, Ok(Ok(())))
+}
+
+/// One of the server's `max_streams` stream permits, or 429 naming the limit.
+pub fn stream_permit(
+    state: &super::AppState,
+) -> Result<tokio::sync::OwnedSemaphorePermit, super::error::ApiError> {
+    let max = state.config.limits.max_streams;
+    state.streams.clone().try_acquire_owned().map_err(|_| {
+        super::error::ApiError::limit(
+            super::config::Limit::MaxStreams,
+            None,
+            max as u64,
+            format!("{max} streams are open, the limit"),
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -82,10 +82,7 @@ pub async fn create(
     };
     if let Some(farm) = &state.farm {
         // Its first checkpoint, so that any node can adopt it from the start.
-        let s = session.clone();
-        let (frame, bytes) = state.compute.run(move || s.checkpoint_blocking()).await?;
-        farm.save_session(&session.id, &session.owner, &state.node, frame, bytes)
-            .await?;
+        state.checkpoint_session(farm, &session).await?;
     }
     state.metrics.sessions_created.inc();
     let location = format!("/v1/sessions/{}", session.id);
@@ -151,11 +148,7 @@ pub async fn checkpoint(
                 .into(),
         ));
     };
-    let s = session.clone();
-    let (frame, bytes) = state.compute.run(move || s.checkpoint_blocking()).await?;
-    let saved = farm
-        .save_session(&session.id, &session.owner, &state.node, frame, bytes)
-        .await?;
+    let saved = state.checkpoint_session(farm, &session).await?;
     Ok((StatusCode::CREATED, axum::Json(saved)).into_response())
 }
 
