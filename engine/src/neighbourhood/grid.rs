@@ -231,6 +231,39 @@ impl Grid {
         (rows, count)
     }
 
+    /// The cell `p` falls in (clamped into the grid), as an index for
+    /// [`Grid::cell_neighbour_rows`].
+    #[inline]
+    pub(crate) fn cell_of(&self, p: Vec3) -> usize {
+        self.linear(self.coords(p))
+    }
+
+    /// Ranges that together hold every particle within `h` of any point of `cell` (and
+    /// more): the 3 × 3 (y, z) rows around it, in [`Grid::for_each_neighbour_row`]'s order,
+    /// each with the x cells within h of the cell's x extent. A superset of every point's
+    /// own ranges, row by row, so a scan over it finds the same neighbours in the same
+    /// order; it is computed once for all the particles of a cell. At most 9, as
+    /// `(start, end)` pairs in the first `count` entries. `h` must not exceed the cell size.
+    #[inline]
+    pub(crate) fn cell_neighbour_rows(&self, cell: usize, h: f32) -> ([(u32, u32); 9], usize) {
+        let (nx, ny, nz) = (self.dims[0], self.dims[1], self.dims[2]);
+        let (cx, cy, cz) = (cell % nx, cell / nx % ny, cell / (nx * ny));
+        // Cell cx spans [cx, cx + 1) in scaled x; h in scaled x units.
+        let hx = h * self.inv_cell.x;
+        let x0 = axis(cx as f32 - hx, nx);
+        let x1 = axis(cx as f32 + 1.0 + hx, nx);
+        let mut rows = [(0u32, 0u32); 9];
+        let mut count = 0;
+        for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
+            for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+                let row = nx * (y + ny * z);
+                rows[count] = (self.cell_start[row + x0], self.cell_start[row + x1 + 1]);
+                count += 1;
+            }
+        }
+        (rows, count)
+    }
+
     /// Distance along y or z from offset `q` (metres from the origin) to cell `c` of `n`;
     /// border cells extend to infinity because clamped particles live in them.
     #[inline]

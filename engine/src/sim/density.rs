@@ -1,11 +1,32 @@
 //! The density pass: poly6 density of every particle, building the neighbour lists that
 //! the force pass then reuses.
 
+use super::density_simd::{self, SoaPositions};
 use super::kernels::{Kernels, poly6_cube};
 use super::neighbours::{CHUNK, NeighbourLists};
 use crate::neighbourhood::Grid;
 use glam::Vec3;
 use rayon::prelude::*;
+
+/// How the density pass tests candidates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Scan {
+    /// One candidate at a time: the reference.
+    Scalar,
+    /// 16 at a time with AVX-512 ([`density_simd`]); the same bits as `Scalar`.
+    Avx512,
+}
+
+impl Scan {
+    /// The fastest scan this CPU runs.
+    pub(crate) fn detect() -> Self {
+        if density_simd::available() {
+            Self::Avx512
+        } else {
+            Self::Scalar
+        }
+    }
+}
 
 /// Computes ρ_i = m Σ_j W_poly6(|x_i − x_j|) (self included) into `density` (kg/m³) and
 /// rebuilds `lists` with every j ≠ i closer than h. `grid` must be sorted for `positions`.
@@ -17,25 +38,95 @@ pub(crate) fn density_pass(
     lists: &mut NeighbourLists,
     density: &mut [f32],
 ) {
+    density_pass_with(
+        Scan::detect(),
+        grid,
+        positions,
+        kernels,
+        mass,
+        lists,
+        density,
+    );
+}
+
+/// [`density_pass`] with the scan chosen by the caller (tests hold the two equal).
+pub(crate) fn density_pass_with(
+    scan: Scan,
+    grid: &Grid,
+    positions: &[Vec3],
+    kernels: &Kernels,
+    mass: f32,
+    lists: &mut NeighbourLists,
+    density: &mut [f32],
+) {
     let h = kernels.h;
     let scale = mass * kernels.poly6_coef;
     lists.resize_for(positions.len());
+    let NeighbourLists { chunks, soa } = lists;
+    if scan == Scan::Avx512 {
+        soa.fill(positions);
+    } else {
+        *soa = SoaPositions::default();
+    }
+    let soa = &*soa;
     density
         .par_chunks_mut(CHUNK)
-        .zip(lists.chunks.par_iter_mut())
+        .zip(chunks.par_iter_mut())
         .enumerate()
         .for_each(|(c, (dens, list))| {
             list.begin(dens.len());
             let mut buf = vec![0u32; 1024];
+            let mut r2 = vec![0f32; 1024];
+            // The rows of the last particle's cell: sorted particles come cell by cell.
+            let mut rows = (usize::MAX, [(0u32, 0u32); 9], 0usize);
             for (k, rho) in dens.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
-                let (sum, hits) = scan(grid, positions, i, h, &mut buf);
+                let (sum, hits) = match scan {
+                    Scan::Scalar => scan_scalar(grid, positions, i, h, &mut buf),
+                    Scan::Avx512 => {
+                        let xi = positions[i];
+                        let cell = grid.cell_of(xi);
+                        if cell != rows.0 {
+                            let (r, n) = grid.cell_neighbour_rows(cell, h);
+                            rows = (cell, r, n);
+                        }
+                        scan_simd(soa, &rows.1[..rows.2], xi, i, h, &mut buf, &mut r2)
+                    }
+                };
                 list.reserve_particle(hits);
                 list.indices.extend_from_slice(&buf[..hits]);
                 list.end_particle();
                 *rho = scale * sum;
             }
         });
+}
+
+/// [`scan_scalar`] with [`density_simd::compact_rows`] over `rows`, the ranges of the
+/// particle's cell ([`Grid::cell_neighbour_rows`]: each row a superset of the particle's
+/// own, so the hits and their order are the same). The hits' squared distances come with
+/// them and the sum runs over those in the same order, so the bits are the same too.
+#[inline]
+fn scan_simd(
+    soa: &SoaPositions,
+    rows: &[(u32, u32)],
+    xi: Vec3,
+    i: usize,
+    h: f32,
+    buf: &mut Vec<u32>,
+    r2: &mut Vec<f32>,
+) -> (f32, usize) {
+    let h2 = h * h;
+    let candidates: usize = rows.iter().map(|&(a, b)| (b - a) as usize).sum();
+    if buf.len() < candidates {
+        buf.resize(candidates.next_power_of_two(), 0);
+        r2.resize(candidates.next_power_of_two(), 0.0);
+    }
+    let n = density_simd::compact_rows(soa, rows, xi, i as u32, h2, buf, r2);
+    let mut sum = poly6_cube(h2);
+    for &d2 in &r2[..n] {
+        sum += poly6_cube(h2 - d2);
+    }
+    (sum, n)
 }
 
 /// Writes particle i's neighbours (self excluded) to the front of `buf` and returns
@@ -49,7 +140,13 @@ pub(crate) fn density_pass(
 /// then runs over the ≈20 hits instead of the ≈75 candidates, so its serial floating-point
 /// adds stay few.
 #[inline]
-fn scan(grid: &Grid, positions: &[Vec3], i: usize, h: f32, buf: &mut Vec<u32>) -> (f32, usize) {
+fn scan_scalar(
+    grid: &Grid,
+    positions: &[Vec3],
+    i: usize,
+    h: f32,
+    buf: &mut Vec<u32>,
+) -> (f32, usize) {
     let xi = positions[i];
     let h2 = h * h;
     let (rows, count) = grid.neighbour_rows(xi, h);
@@ -132,6 +229,35 @@ mod tests {
                 got.sort_unstable();
                 prop_assert_eq!(&got, expected, "particle {}", i);
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(32))]
+        /// The SIMD scan is the scalar scan's arithmetic in another shape: the same lists
+        /// and the same density bits. (Trivially true where the CPU lacks AVX-512F; the
+        /// benchmark machine and CI have it.)
+        #[test]
+        fn simd_scan_gives_the_scalar_scan_s_bits(
+            raw in prop::collection::vec((-0.05f32..0.45, -0.05f32..0.3, -0.05f32..0.6), 1..3000),
+            h in 0.02f32..0.08,
+        ) {
+            if Scan::detect() == Scan::Scalar {
+                return Ok(());
+            }
+            let mut grid = Grid::new(Vec3::ZERO, Vec3::new(0.4, 0.25, 0.5), h);
+            let pos = sorted_positions(&raw, &mut grid);
+            let kernels = Kernels::new(h);
+            let mut runs = Vec::new();
+            for scan in [Scan::Scalar, Scan::Avx512] {
+                let mut lists = NeighbourLists::default();
+                let mut density = vec![0.0f32; pos.len()];
+                density_pass_with(scan, &grid, &pos, &kernels, 0.02, &mut lists, &mut density);
+                let lists: Vec<Vec<u32>> = (0..pos.len()).map(|i| lists.of(i).to_vec()).collect();
+                let bits: Vec<u32> = density.iter().map(|d| d.to_bits()).collect();
+                runs.push((lists, bits));
+            }
+            prop_assert!(runs[0] == runs[1], "the SIMD scan differs from the scalar one");
         }
     }
 

@@ -28,6 +28,7 @@ mod boundary;
 mod checkpoint;
 pub(crate) mod cubic;
 mod density;
+mod density_simd;
 mod emitter;
 mod error;
 mod guard;

@@ -6,6 +6,8 @@
 //! steps, trimmed when they are far larger than needed, so memory stays near
 //! 4 bytes × neighbours per particle.
 
+use super::density_simd::SoaPositions;
+
 /// Particles per work chunk. Fixed: chunking must not depend on the thread count.
 pub(crate) const CHUNK: usize = 512;
 
@@ -65,6 +67,9 @@ impl ChunkNeighbours {
 pub(crate) struct NeighbourLists {
     /// One entry per chunk of [`CHUNK`] particles.
     pub(crate) chunks: Vec<ChunkNeighbours>,
+    /// The positions the last density pass scanned, one array per axis (empty when it
+    /// scanned without SIMD).
+    pub(crate) soa: SoaPositions,
 }
 
 impl NeighbourLists {
@@ -90,6 +95,7 @@ impl NeighbourLists {
             .map(|c| (c.indices.capacity() + c.offsets.capacity()) * 4)
             .sum::<usize>()
             + self.chunks.capacity() * std::mem::size_of::<ChunkNeighbours>()
+            + self.soa.heap_bytes()
     }
 }
 

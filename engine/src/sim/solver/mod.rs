@@ -11,6 +11,7 @@
 
 mod dfsph;
 mod muller2003;
+mod muller2003_simd;
 
 pub use dfsph::DFSPH_REFERENCE_SPEED;
 

@@ -26,9 +26,10 @@
 //! read the old velocities) and reports the largest acceleration for the next step's limit.
 
 use super::Kick;
+use super::muller2003_simd::{self, SumConsts, SumFields};
 use crate::scene::FluidParams;
 use crate::sim::kernels::Kernels;
-use crate::sim::neighbours::{CHUNK, NeighbourLists};
+use crate::sim::neighbours::{CHUNK, ChunkNeighbours, NeighbourLists};
 use crate::sim::particles::Particles;
 use crate::sim::phases::PhaseTimes;
 use glam::Vec3;
@@ -62,6 +63,7 @@ impl Muller2003 {
             },
             artificial_viscosity: fluid.artificial_viscosity,
             density_diffusion: fluid.density_diffusion,
+            simd: muller2003_simd::available(),
         };
         Self {
             params,
@@ -157,6 +159,8 @@ struct ForceParams {
     artificial_viscosity: f32,
     /// δ of the density filter, dimensionless (0: off).
     density_diffusion: f32,
+    /// Whether the paper's sums run 16 particles at a time ([`muller2003_simd`]).
+    simd: bool,
 }
 
 /// Writes the δ-SPH filtered density ρ̃ (see the module doc) into `out`, kg/m³.
@@ -347,6 +351,47 @@ fn neighbour_sums<const TENSION: bool, const AV: bool>(
     }
 }
 
+impl Sums {
+    /// Sums with only the pressure and viscosity terms.
+    fn pressure_viscosity((fp, fv): (Vec3, Vec3)) -> Self {
+        Self {
+            fp,
+            fv,
+            normal: Vec3::ZERO,
+            lap: 0.0,
+            fa: Vec3::ZERO,
+        }
+    }
+}
+
+/// The chunk's (pressure, viscosity) sums from [`muller2003_simd`], for the paper's
+/// solver where the CPU runs it; `None` where [`neighbour_sums`] does the work.
+fn simd_sums<const TENSION: bool, const AV: bool>(
+    params: &ForceParams,
+    f: &Fields,
+    first: usize,
+    list: &ChunkNeighbours,
+) -> Option<Vec<(Vec3, Vec3)>> {
+    if TENSION || AV || !params.simd {
+        return None;
+    }
+    let consts = SumConsts {
+        h: params.kernels.h,
+        stiffness: params.stiffness,
+        rest_density: params.rest_density,
+        floor: params.pressure_floor,
+    };
+    let fields = SumFields {
+        positions: f.positions,
+        velocities: f.velocities,
+        density: f.density,
+        eos_density: f.eos_density,
+    };
+    let mut out = vec![(Vec3::ZERO, Vec3::ZERO); list.offsets.len() - 1];
+    muller2003_simd::chunk_sums(&consts, &fields, first, list, &mut out);
+    Some(out)
+}
+
 fn run<const TENSION: bool, const AV: bool>(
     params: &ForceParams,
     sigma: f32,
@@ -379,6 +424,7 @@ fn run<const TENSION: bool, const AV: bool>(
         .enumerate()
         .map(|(c, (out, list))| {
             let mut stats = ForceStats::default();
+            let simd_sums = simd_sums::<TENSION, AV>(params, f, c * CHUNK, list);
             for (kk, vo) in out.iter_mut().enumerate() {
                 let i = c * CHUNK + kk;
                 let (vi, rho_i) = (f.velocities[i], f.density[i]);
@@ -389,7 +435,10 @@ fn run<const TENSION: bool, const AV: bool>(
                     normal,
                     mut lap,
                     fa,
-                } = neighbour_sums::<TENSION, AV>(&consts, i, p_i, list.of(kk), f);
+                } = match &simd_sums {
+                    Some(s) => Sums::pressure_viscosity(s[kk]),
+                    None => neighbour_sums::<TENSION, AV>(&consts, i, p_i, list.of(kk), f),
+                };
                 let mut force = fp * pressure_scale + fv * visc_scale;
                 if TENSION {
                     lap += k.poly6_laplacian(0.0) * (m / rho_i);
@@ -415,3 +464,7 @@ fn run<const TENSION: bool, const AV: bool>(
         })
         .reduce(ForceStats::default, ForceStats::merge)
 }
+
+#[cfg(test)]
+#[path = "muller2003_simd_tests.rs"]
+mod simd_tests;

@@ -1,0 +1,162 @@
+//! The density pass's candidate test, 16 candidates at a time with AVX-512: positions in
+//! separate x, y and z arrays, one masked compare per 16 candidates and a compress-store
+//! of the hits' indices and squared distances.
+//!
+//! The squared distance is computed with the scalar path's operations in its order
+//! ((dx² + dy²) + dz², no fused multiply-add) and the hits come out in candidate order,
+//! so the density sum over them, done by the caller in that order, has the scalar path's
+//! bits: the scalar scan stays the reference and a test holds the two equal.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Particle positions as one array per axis, metres: rebuilt by each density pass.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SoaPositions {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+}
+
+impl SoaPositions {
+    /// Copies `positions` into the three arrays.
+    pub(crate) fn fill(&mut self, positions: &[Vec3]) {
+        let n = positions.len();
+        for (axis, a) in [&mut self.x, &mut self.y, &mut self.z]
+            .into_iter()
+            .enumerate()
+        {
+            a.resize(n, 0.0);
+            a.par_chunks_mut(4096)
+                .zip(positions.par_chunks(4096))
+                .for_each(|(a, p)| a.iter_mut().zip(p).for_each(|(a, p)| *a = p[axis]));
+        }
+    }
+
+    /// Bytes held by the arrays.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        (self.x.capacity() + self.y.capacity() + self.z.capacity()) * 4
+    }
+}
+
+/// Whether this CPU runs [`compact_rows`].
+pub(crate) fn available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Writes to the front of `idx` the candidates of `rows` (ranges of `soa`) closer than
+/// √`h2` to `xi`, skipping `me`, in candidate order, and their squared distances to the
+/// front of `r2`; returns the hit count. Both buffers must hold every candidate.
+///
+/// # Panics
+/// When [`available`] is false.
+pub(crate) fn compact_rows(
+    soa: &SoaPositions,
+    rows: &[(u32, u32)],
+    xi: Vec3,
+    me: u32,
+    h2: f32,
+    idx: &mut [u32],
+    r2: &mut [f32],
+) -> usize {
+    let candidates: usize = rows.iter().map(|&(a, b)| (b - a) as usize).sum();
+    assert!(idx.len() >= candidates && r2.len() >= candidates);
+    assert!(
+        rows.iter()
+            .all(|&(a, b)| a <= b && b as usize <= soa.x.len())
+    );
+    assert!(soa.y.len() == soa.x.len() && soa.z.len() == soa.x.len());
+    #[cfg(target_arch = "x86_64")]
+    {
+        assert!(available(), "AVX-512F is not available");
+        // SAFETY: the CPU has AVX-512F (checked above); rows lie within the arrays and
+        // the buffers hold every candidate (asserted above).
+        unsafe { x86::compact_rows(soa, rows, xi, me, h2, idx, r2) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (xi, me, h2);
+        panic!("AVX-512F is not available");
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::SoaPositions;
+    use glam::Vec3;
+    use std::arch::x86_64::*;
+
+    /// [`super::compact_rows`] without its checks.
+    ///
+    /// # Safety
+    /// The CPU has AVX-512F; every row lies within the arrays; `idx` and `r2` hold every
+    /// candidate.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn compact_rows(
+        soa: &SoaPositions,
+        rows: &[(u32, u32)],
+        xi: Vec3,
+        me: u32,
+        h2: f32,
+        idx: &mut [u32],
+        r2: &mut [f32],
+    ) -> usize {
+        let (px, py, pz) = (
+            _mm512_set1_ps(xi.x),
+            _mm512_set1_ps(xi.y),
+            _mm512_set1_ps(xi.z),
+        );
+        let vh2 = _mm512_set1_ps(h2);
+        let vme = _mm512_set1_epi32(me as i32);
+        let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let mut n = 0usize;
+        for &(a, b) in rows {
+            let mut s = a as usize;
+            while s < b as usize {
+                let left = b as usize - s;
+                let valid: __mmask16 = if left >= 16 {
+                    0xffff
+                } else {
+                    (1u16 << left) - 1
+                };
+                // SAFETY: lanes past the row's end are masked off, so no load leaves it.
+                let (x, y, z) = unsafe {
+                    (
+                        _mm512_maskz_loadu_ps(valid, soa.x.as_ptr().add(s)),
+                        _mm512_maskz_loadu_ps(valid, soa.y.as_ptr().add(s)),
+                        _mm512_maskz_loadu_ps(valid, soa.z.as_ptr().add(s)),
+                    )
+                };
+                let (dx, dy, dz) = (
+                    _mm512_sub_ps(px, x),
+                    _mm512_sub_ps(py, y),
+                    _mm512_sub_ps(pz, z),
+                );
+                // (dx² + dy²) + dz², unfused: the scalar path's bits.
+                let d2 = _mm512_add_ps(
+                    _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                    _mm512_mul_ps(dz, dz),
+                );
+                let j = _mm512_add_epi32(_mm512_set1_epi32(s as i32), lanes);
+                let near = _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(valid, d2, vh2);
+                let hits = _mm512_mask_cmpneq_epi32_mask(near, j, vme);
+                // SAFETY: at most `left` lanes are stored, and the buffers hold every
+                // candidate, so the stores stay within them.
+                unsafe {
+                    _mm512_mask_compressstoreu_epi32(idx.as_mut_ptr().add(n).cast(), hits, j);
+                    _mm512_mask_compressstoreu_ps(r2.as_mut_ptr().add(n).cast(), hits, d2);
+                }
+                n += hits.count_ones() as usize;
+                s += 16;
+            }
+        }
+        n
+    }
+}

@@ -1,0 +1,45 @@
+//! The 16-particle sums ([`super::muller2003_simd`]) against the scalar loop: the same
+//! kicked velocities, bit for bit, on a disordered flow.
+
+use super::*;
+use crate::scene::{Limits, scaled_dam_break};
+use crate::sim::Simulation;
+
+#[test]
+fn simd_sums_give_the_scalar_kick_s_bits() {
+    if !muller2003_simd::available() {
+        // Nothing to compare on a CPU without AVX-512F; the benchmark machine has it.
+        return;
+    }
+    let mut scene = scaled_dam_break(3000);
+    scene.solver.frame_dt = 0.002;
+    let mut sim = Simulation::from_scene(&scene, &Limits::default()).expect("scene");
+    for _ in 0..40 {
+        sim.step_frame().expect("frame");
+    }
+    let gravity = Vec3::from_array(scene.gravity);
+    let p = sim.particles();
+    let mut kicks = Vec::new();
+    for simd in [false, true] {
+        let mut solver = Muller2003::new(sim.fluid(), gravity);
+        solver.params.simd = simd;
+        let mut kicked = vec![Vec3::ZERO; p.len()];
+        let kick = solver.kick(
+            p,
+            sim.neighbours(),
+            0.001,
+            &mut kicked,
+            &mut PhaseTimes::default(),
+        );
+        let bits: Vec<[u32; 3]> = kicked
+            .iter()
+            .map(|v| v.to_array().map(f32::to_bits))
+            .collect();
+        kicks.push((bits, kick.max_accel2.to_bits(), kick.max_speed2.to_bits()));
+    }
+    assert!(kicks[0].0.iter().any(|v| *v != [0; 3]), "the flow moves");
+    assert!(
+        kicks[0] == kicks[1],
+        "the SIMD sums differ from the scalar ones"
+    );
+}
