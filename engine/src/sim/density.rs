@@ -117,9 +117,10 @@ fn scan_simd(
 ) -> (f32, usize) {
     let h2 = h * h;
     let candidates: usize = rows.iter().map(|&(a, b)| (b - a) as usize).sum();
-    if buf.len() < candidates {
-        buf.resize(candidates.next_power_of_two(), 0);
-        r2.resize(candidates.next_power_of_two(), 0.0);
+    let room = candidates + density_simd::SLACK;
+    if buf.len() < room {
+        buf.resize(room.next_power_of_two(), 0);
+        r2.resize(room.next_power_of_two(), 0.0);
     }
     let n = density_simd::compact_rows(soa, rows, xi, i as u32, h2, buf, r2);
     let mut sum = poly6_cube(h2);

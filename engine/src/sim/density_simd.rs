@@ -22,15 +22,22 @@ impl SoaPositions {
     /// Copies `positions` into the three arrays.
     pub(crate) fn fill(&mut self, positions: &[Vec3]) {
         let n = positions.len();
-        for (axis, a) in [&mut self.x, &mut self.y, &mut self.z]
-            .into_iter()
-            .enumerate()
-        {
+        for a in [&mut self.x, &mut self.y, &mut self.z] {
             a.resize(n, 0.0);
-            a.par_chunks_mut(4096)
-                .zip(positions.par_chunks(4096))
-                .for_each(|(a, p)| a.iter_mut().zip(p).for_each(|(a, p)| *a = p[axis]));
         }
+        // One parallel loop for the three arrays: each fork and join costs more than the
+        // copy on a busy machine.
+        const PART: usize = 4096;
+        self.x
+            .par_chunks_mut(PART)
+            .zip(self.y.par_chunks_mut(PART))
+            .zip(self.z.par_chunks_mut(PART))
+            .zip(positions.par_chunks(PART))
+            .for_each(|(((x, y), z), p)| {
+                for (k, p) in p.iter().enumerate() {
+                    (x[k], y[k], z[k]) = (p.x, p.y, p.z);
+                }
+            });
     }
 
     /// Bytes held by the arrays.
@@ -39,11 +46,15 @@ impl SoaPositions {
     }
 }
 
+/// Entries past the candidates that [`compact_rows`] may overwrite.
+pub(crate) const SLACK: usize = 16;
+
 /// Whether this CPU runs [`compact_rows`].
 pub(crate) fn available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("popcnt")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -53,7 +64,8 @@ pub(crate) fn available() -> bool {
 
 /// Writes to the front of `idx` the candidates of `rows` (ranges of `soa`) closer than
 /// √`h2` to `xi`, skipping `me`, in candidate order, and their squared distances to the
-/// front of `r2`; returns the hit count. Both buffers must hold every candidate.
+/// front of `r2`; returns the hit count. Both buffers must hold every candidate and
+/// [`SLACK`] more (each 16-candidate test stores 16 lanes, of which the hits are kept).
 ///
 /// # Panics
 /// When [`available`] is false.
@@ -67,7 +79,7 @@ pub(crate) fn compact_rows(
     r2: &mut [f32],
 ) -> usize {
     let candidates: usize = rows.iter().map(|&(a, b)| (b - a) as usize).sum();
-    assert!(idx.len() >= candidates && r2.len() >= candidates);
+    assert!(idx.len() >= candidates + SLACK && r2.len() >= candidates + SLACK);
     assert!(
         rows.iter()
             .all(|&(a, b)| a <= b && b as usize <= soa.x.len())
@@ -75,8 +87,8 @@ pub(crate) fn compact_rows(
     assert!(soa.y.len() == soa.x.len() && soa.z.len() == soa.x.len());
     #[cfg(target_arch = "x86_64")]
     {
-        assert!(available(), "AVX-512F is not available");
-        // SAFETY: the CPU has AVX-512F (checked above); rows lie within the arrays and
+        assert!(available(), "AVX-512F or POPCNT is not available");
+        // SAFETY: the CPU has AVX-512F and POPCNT (checked above); rows lie within the arrays and
         // the buffers hold every candidate (asserted above).
         unsafe { x86::compact_rows(soa, rows, xi, me, h2, idx, r2) }
     }
@@ -96,9 +108,9 @@ mod x86 {
     /// [`super::compact_rows`] without its checks.
     ///
     /// # Safety
-    /// The CPU has AVX-512F; every row lies within the arrays; `idx` and `r2` hold every
-    /// candidate.
-    #[target_feature(enable = "avx512f")]
+    /// The CPU has AVX-512F and POPCNT; every row lies within the arrays; `idx` and `r2` hold every
+    /// candidate and [`super::SLACK`] more.
+    #[target_feature(enable = "avx512f,popcnt")]
     pub(super) unsafe fn compact_rows(
         soa: &SoaPositions,
         rows: &[(u32, u32)],
@@ -147,11 +159,16 @@ mod x86 {
                 let j = _mm512_add_epi32(_mm512_set1_epi32(s as i32), lanes);
                 let near = _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(valid, d2, vh2);
                 let hits = _mm512_mask_cmpneq_epi32_mask(near, j, vme);
-                // SAFETY: at most `left` lanes are stored, and the buffers hold every
-                // candidate, so the stores stay within them.
+                // Compressed in a register and stored whole: a compress-store to memory is
+                // several times slower on current cores.
+                // SAFETY: n counts hits among the candidates before s, so n + 16 lies
+                // within candidates + SLACK.
                 unsafe {
-                    _mm512_mask_compressstoreu_epi32(idx.as_mut_ptr().add(n).cast(), hits, j);
-                    _mm512_mask_compressstoreu_ps(r2.as_mut_ptr().add(n).cast(), hits, d2);
+                    _mm512_storeu_epi32(
+                        idx.as_mut_ptr().add(n).cast(),
+                        _mm512_maskz_compress_epi32(hits, j),
+                    );
+                    _mm512_storeu_ps(r2.as_mut_ptr().add(n), _mm512_maskz_compress_ps(hits, d2));
                 }
                 n += hits.count_ones() as usize;
                 s += 16;

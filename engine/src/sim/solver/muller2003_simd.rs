@@ -66,7 +66,6 @@ pub(super) fn chunk_sums(
     assert!(out.len() == count && first + count <= n);
     assert!(f.velocities.len() == n && f.density.len() == n && f.eos_density.len() == n);
     assert!(n <= i32::MAX as usize / 3);
-    assert!(list.indices.iter().all(|&j| (j as usize) < n));
     assert!(
         list.offsets
             .last()
@@ -75,8 +74,8 @@ pub(super) fn chunk_sums(
     #[cfg(target_arch = "x86_64")]
     {
         assert!(available(), "AVX-512F is not available");
-        // SAFETY: the CPU has AVX-512F; every index and offset lies within its array
-        // (asserted above).
+        // SAFETY: the CPU has AVX-512F; offsets and particles lie within their arrays
+        // (asserted above), and the kernel clamps each neighbour index into them.
         unsafe { x86::chunk_sums(c, f, first, list, out) }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -117,7 +116,8 @@ mod x86 {
     /// [`super::chunk_sums`] without its checks.
     ///
     /// # Safety
-    /// AVX-512F; the bounds [`super::chunk_sums`] asserts.
+    /// AVX-512F; the bounds [`super::chunk_sums`] asserts (neighbour indices need none:
+    /// they are clamped to the last particle, which a valid list never exceeds).
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn chunk_sums(
         c: &SumConsts,
@@ -132,6 +132,7 @@ mod x86 {
         let (vrest, vfloor) = (_mm512_set1_ps(c.rest_density), _mm512_set1_ps(c.floor));
         let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
         let three = _mm512_set1_epi32(3);
+        let last = _mm512_set1_epi32(f.positions.len() as i32 - 1);
         // (k (ρ − ρ0)).max(floor): `max_ps` returns its second operand for a NaN, as
         // `f32::max` returns the non-NaN one.
         let pressure =
@@ -176,11 +177,12 @@ mod x86 {
             for t in 0..most as i32 {
                 let m = _mm512_mask_cmplt_epi32_mask(valid, _mm512_set1_epi32(t), len);
                 let at = _mm512_add_epi32(start, _mm512_set1_epi32(t));
-                // SAFETY: lane l's entry t < its list length lies within the indices, and
-                // every index is a particle.
+                // SAFETY: lane l's entry t < its list length lies within the indices; the
+                // clamp keeps every index a particle's.
                 let ([xj, yj, zj], [vxj, vyj, vzj], rho_j, eos_j) = unsafe {
                     let j =
                         _mm512_mask_i32gather_epi32::<4>(_mm512_setzero_si512(), m, at, idx_ptr);
+                    let j = _mm512_min_epu32(j, last);
                     let j3 = _mm512_mullo_epi32(j, three);
                     (
                         gather3(f.positions, m, j3),
