@@ -96,7 +96,12 @@ fn measure(method: SolverMethod, n: usize, steps: usize) -> Result<Point, Failur
     let mut scene = scaled_dam_break(n);
     scene.solver.method = method;
     scene.solver.frame_dt = 0.001;
-    let mut sim = Simulation::from_scene(&scene, &Limits::default())?;
+    // The service's particle and grid caps do not bound a bench.
+    let limits = Limits {
+        max_particles: usize::MAX,
+        max_grid_cells: usize::MAX,
+    };
+    let mut sim = Simulation::from_scene(&scene, &limits)?;
     for _ in 0..WARM_UP {
         sim.step_frame()?;
     }

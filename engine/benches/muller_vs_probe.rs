@@ -6,9 +6,10 @@
 //! `PROBE bench NX NY NZ nlist STEPS` with `SPHPROBE_K=80 SPHPROBE_DT=0.001` so that its
 //! block keeps the ≈20 neighbours of `scaled_dam_break:N` at k = 80 m²/s². SIZES is a
 //! comma list of `100k` and `1M` (default `100k`); PROBE `-` runs the engine alone (for a
-//! profiler). Each round runs the engine, then the
-//! probe, on the same size: 5 warm-up steps of 1 ms, then STEPS timed ones, in each. The
-//! table holds the medians over rounds and the ratio of the medians.
+//! profiler). Each round runs the engine, then the probe, on the same size: 5 untimed
+//! steps, then 30 (100k) or 6 (1M) timed ones, in each; the engine steps its scene's
+//! frames (CFL substeps), as `toonwater simulate` does. The table holds the medians over
+//! rounds and the ratio of the medians.
 
 use std::process::Command;
 use std::time::Instant;
@@ -18,7 +19,7 @@ use toonwater_engine::sim::Simulation;
 
 type Failure = Box<dyn std::error::Error>;
 
-/// Substep the two sides run, seconds: the probe's `SPHPROBE_DT`.
+/// The probe's step, seconds (`SPHPROBE_DT`, as in the measurement).
 const DT: f64 = 0.001;
 /// Untimed steps before the timed ones, as the probe does.
 const WARM_UP: usize = 5;
@@ -106,18 +107,20 @@ fn main() -> Result<(), Failure> {
     Ok(())
 }
 
-/// The engine's scaled dam break at 1 ms frames: warm-up, then `size.steps` timed frames.
+/// The engine's scaled dam break as `toonwater simulate scaled_dam_break:N` runs it
+/// (10 ms frames of CFL substeps, health measured once a frame): `WARM_UP` substeps, then
+/// frames until at least `size.steps` substeps are timed; time per substep.
 fn engine(size: &Size) -> Result<Run, Failure> {
-    let mut scene = scaled_dam_break(size.particles);
-    scene.solver.frame_dt = DT as f32;
+    let scene = scaled_dam_break(size.particles);
     let mut sim = Simulation::from_scene(&scene, &Limits::default())?;
-    for _ in 0..WARM_UP {
-        sim.step_frame()?;
+    let mut warm = 0;
+    while warm < WARM_UP as u32 {
+        warm += sim.step_frame()?.substeps;
     }
     let (mut substeps, mut neighbours) = (0u32, 0.0);
     let before = *sim.phase_times();
     let start = Instant::now();
-    for _ in 0..size.steps {
+    while (substeps as usize) < size.steps {
         let r = sim.step_frame()?;
         substeps += r.substeps;
         neighbours = f64::from(r.health.mean_neighbours);

@@ -133,6 +133,9 @@ mod x86 {
         let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
         let three = _mm512_set1_epi32(3);
         let last = _mm512_set1_epi32(f.positions.len() as i32 - 1);
+        // Without the density filter the state equation reads the summation density: one
+        // gather fewer per 16 pairs.
+        let eos_is_density = std::ptr::eq(f.eos_density, f.density);
         // (k (ρ − ρ0)).max(floor): `max_ps` returns its second operand for a NaN, as
         // `f32::max` returns the non-NaN one.
         let pressure =
@@ -188,9 +191,14 @@ mod x86 {
                         gather3(f.positions, m, j3),
                         gather3(f.velocities, m, j3),
                         _mm512_mask_i32gather_ps::<4>(one, m, j, f.density.as_ptr()),
-                        _mm512_mask_i32gather_ps::<4>(zero, m, j, f.eos_density.as_ptr()),
+                        if eos_is_density {
+                            zero
+                        } else {
+                            _mm512_mask_i32gather_ps::<4>(zero, m, j, f.eos_density.as_ptr())
+                        },
                     )
                 };
+                let eos_j = if eos_is_density { rho_j } else { eos_j };
                 let (dx, dy, dz) = (
                     _mm512_sub_ps(xi, xj),
                     _mm512_sub_ps(yi, yj),
