@@ -113,7 +113,9 @@ fn a_resting_tank_settles_with_the_papers_state_equation() {
 
 #[test]
 fn a_resting_tank_settles_calm_with_clamped_pressure() {
-    assert_settles(&settle(&resting_tank(true)), 200.0, 0.01);
+    // 1.5 cm/s: with boundary particles the floor no longer stops the water dead as the
+    // clamping wall did, and the slump's slosh decays more slowly (1.2 cm/s over 3–5 s).
+    assert_settles(&settle(&resting_tank(true)), 200.0, 0.015);
 }
 
 #[test]

@@ -537,7 +537,7 @@ fn low_viscosity_grid_runs_physically_or_stops_unstable() {
 }
 
 /// The scene as the paper's exact solver (no artificial viscosity, no density
-/// diffusion) at 1 cm spacing: its energy rises within a tenth of a second and it stops with
+/// diffusion) at 1 cm spacing: its energy rises within a fifth of a second and it stops with
 /// `unstable` naming the cause and the knobs, long before speeds of metres per second.
 #[test]
 fn the_paper_solver_at_water_viscosity_stops_unstable_naming_the_knobs() {
@@ -559,7 +559,7 @@ fn the_paper_solver_at_water_viscosity_stops_unstable_naming_the_knobs() {
     ] {
         assert!(text.contains(knob), "{knob} missing from: {text}");
     }
-    assert!(sim.time() <= 0.15, "stopped at {} s", sim.time());
+    assert!(sim.time() <= 0.2, "stopped at {} s", sim.time());
     assert!(sim.health().max_speed < 4.0, "{:?}", sim.health());
     assert_eq!(sim.step_frame().unwrap_err(), err, "it stays stopped");
 }

@@ -8,7 +8,7 @@
 //!   the largest pressure the scene can hold, ρ0 (5 g H + ½ v_s²) with H the
 //!   domain's height along gravity (hydrostatic head plus the stagnation pressure of a
 //!   flow at 2√(2 g H)) and v_s the fastest initial, jet or (doubled) obstacle speed,
-//!   divided by k and added to what the rest lattice itself reads. `dfsph` holds it to `solver.tolerance`: the
+//!   divided by k, plus the f32 round-off of the calibrated rest lattice's ρ0. `dfsph` holds it to `solver.tolerance`: the
 //!   bound is 100 × that, a failed solve rather than a lagging one. Emitted particles add
 //!   their count over the initial count (what forcing them into the initial volume can
 //!   compress);
@@ -16,7 +16,8 @@
 //!   outside work last acted by more than N m |g| s (every particle falling one lattice
 //!   spacing, what the lattice's settling into its rest density can release) plus λ times
 //!   the kinetic and internal energy at that lowest point (symplectic Euler's energy error
-//!   is of order ω dt ≤ λ of the energy in motion). Frames in which an emitter emits or an
+//!   is of order ω dt ≤ λ of the energy in motion) plus N m k ε (f32 round-off, what
+//!   a weightless fluid at rest has left). Frames in which an emitter emits or an
 //!   obstacle moves reset the reference.
 //!
 //! Surface tension turns the compression and energy checks off: Müller's colour-field
@@ -24,7 +25,6 @@
 //! past any Laplace pressure 2σ/R (docs/scenes.md).
 
 use super::error::Instability;
-use super::kernels::{Kernels, poly6_cube};
 use super::report::Health;
 use crate::scene::{SolverMethod, ValidScene};
 use glam::Vec3;
@@ -43,6 +43,9 @@ pub(crate) struct Guard {
     initial_particles: usize,
     /// m |g| s, joules: one particle falling one lattice spacing.
     settle_energy: f64,
+    /// m k ε with ε the f32 epsilon, joules: one particle's share of the energy's
+    /// round-off, the whole tolerance of a weightless fluid at rest.
+    round_off_energy: f64,
     /// λ = `solver.cfl`, dimensionless.
     cfl: f64,
     /// False with surface tension, whose force neither the energy nor the compression
@@ -70,8 +73,7 @@ impl Guard {
         let vs = initial_speed.max(jet).max(obstacle);
         let compression_base = match scene.solver.method {
             SolverMethod::Muller2003 => {
-                lattice_compression(f.kernel_radius, f.spacing)
-                    + (5.0 * gh + 0.5 * vs * vs) / f.stiffness
+                LATTICE_COMPRESSION + (5.0 * gh + 0.5 * vs * vs) / f.stiffness
             }
             SolverMethod::Dfsph => DFSPH_TOLERANCE_FACTOR * scene.solver.tolerance,
         };
@@ -80,6 +82,7 @@ impl Guard {
             compression_base,
             initial_particles: valid.initial_particles,
             settle_energy: (f.mass * gravity.length() * f.spacing) as f64,
+            round_off_energy: (f.mass * f.stiffness) as f64 * f32::EPSILON as f64,
             cfl: scene.solver.cfl as f64,
             checks_on: f.surface_tension.is_none(),
             reference: None,
@@ -140,27 +143,13 @@ impl Guard {
 
 /// The rise allowed over the state `h`, joules.
 fn tolerance_now(g: &Guard, h: &Health) -> f64 {
-    h.particles as f64 * g.settle_energy + g.cfl * (h.kinetic_energy + h.internal_energy)
+    h.particles as f64 * (g.settle_energy + g.round_off_energy)
+        + g.cfl * (h.kinetic_energy + h.internal_energy)
 }
 
-/// The compression max(0, ρ/ρ0 − 1) the poly6 density reads on a resting cubic lattice of
-/// spacing `s` (metres) at support radius `h` (metres), dimensionless.
-fn lattice_compression(h: f32, s: f32) -> f32 {
-    let k = Kernels::new(h);
-    let n = (h / s).ceil() as i32;
-    let mut sum = 0.0f64;
-    for x in -n..=n {
-        for y in -n..=n {
-            for z in -n..=n {
-                let r2 = ((x * x + y * y + z * z) as f32) * s * s;
-                sum += poly6_cube(k.h2 - r2) as f64;
-            }
-        }
-    }
-    // ρ / ρ0 = m Σ W / ρ0 with m = ρ0 s³.
-    let ratio = sum * (k.poly6_coef * s * s * s) as f64;
-    (ratio - 1.0).max(0.0) as f32
-}
+/// The compression a resting lattice reads, dimensionless: `muller2003` sums with the
+/// lattice-calibrated mass, so only the f32 round-off of its poly6 sums is left.
+const LATTICE_COMPRESSION: f32 = 1e-5;
 
 #[cfg(test)]
 mod tests {
@@ -186,8 +175,7 @@ mod tests {
     fn the_compression_bound_is_the_head_and_stagnation_pressure_over_k() {
         let (g, v) = dam_break_guard();
         // The dam_break preset: k = 200 m²/s², a 0.4 m tall domain, nothing moving.
-        let expected =
-            lattice_compression(v.fluid.kernel_radius, v.fluid.spacing) + 5.0 * 9.8 * 0.4 / 200.0;
+        let expected = LATTICE_COMPRESSION + 5.0 * 9.8 * 0.4 / 200.0;
         let n = v.initial_particles;
         assert!((g.compression_bound(n) - expected).abs() < 1e-6);
         // Emitted particles widen it by their share of the initial count.
@@ -225,13 +213,5 @@ mod tests {
         g.check(&rise, true).unwrap();
         g.check(&health(n, 0.0, 0.0, 9.0 + 1.5 * settle), false)
             .unwrap();
-    }
-
-    #[test]
-    fn the_rest_lattice_reads_its_own_compression() {
-        // h/s = 1.7: poly6 reads below ρ0 on the lattice, so nothing is added.
-        assert_eq!(lattice_compression(0.017, 0.01), 0.0);
-        // A wide kernel over a fine lattice approaches the integral of W, 1.
-        assert!(lattice_compression(0.04, 0.002) < 0.01);
     }
 }

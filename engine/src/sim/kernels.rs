@@ -103,6 +103,23 @@ impl Kernels {
         }
         -self.poly6_grad_coef * (self.h2 - r2) * (3.0 * self.h2 - 7.0 * r2)
     }
+
+    /// s³ Σ W_poly6(|k| s) over the integer lattice of spacing `s` (metres): what a particle
+    /// inside a resting lattice reads as ρ/ρ0 with mass ρ0 s³ (≈0.96 at h = 1.68 s, ≈1.01
+    /// at h = 2 s).
+    pub(crate) fn poly6_lattice_sum(&self, s: f32) -> f32 {
+        let n = (self.h / s).ceil() as i32;
+        let mut sum = 0.0f64;
+        for x in -n..=n {
+            for y in -n..=n {
+                for z in -n..=n {
+                    let r2 = (x * x + y * y + z * z) as f32 * s * s;
+                    sum += poly6_cube(self.h2 - r2) as f64;
+                }
+            }
+        }
+        (sum * self.poly6_coef as f64 * (s as f64).powi(3)) as f32
+    }
 }
 
 #[cfg(test)]

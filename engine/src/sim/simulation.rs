@@ -434,7 +434,7 @@ impl Simulation {
             &self.grid,
             &p.position,
             &self.kernels,
-            self.valid.fluid.mass,
+            self.solver.density_mass(&self.valid.fluid),
             &mut self.lists,
             &mut p.density,
         );
@@ -593,9 +593,12 @@ impl Simulation {
         let origin = Vec3::from_array(self.valid.scene.domain.min);
         // Elastic energy per unit mass, ∫ p/ρ² dρ from ρ0 for p = k (ρ − ρ0):
         // k (ln(ρ/ρ0) + ρ0/ρ − 1), exact (a soft k compresses tens of per cent, where the
-        // quadratic approximation overstates it by half). dfsph has no state equation.
+        // quadratic approximation overstates it by half). The paper's pressure force
+        // (p_i + p_j)/(2 ρ_i ρ_j) is half the energy-conserving p_i/ρ_i² + p_j/ρ_j² for
+        // ρ_i ≈ ρ_j, so the energy it stores is that of k/2 (docs/validation.md,
+        // "Hydrostatics"). dfsph has no state equation.
         let stiffness = match self.valid.scene.solver.method {
-            SolverMethod::Muller2003 => f.stiffness as f64,
+            SolverMethod::Muller2003 => 0.5 * f.stiffness as f64,
             SolverMethod::Dfsph => 0.0,
         };
         let clamp = f.clamp_pressure;

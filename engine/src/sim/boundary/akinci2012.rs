@@ -14,14 +14,43 @@
 //! scans the ≤ (2h/s + 1)³ lattice points around it, once per substep; the solves reuse
 //! the result. An obstacle thinner than the spacing may hold no lattice point and then
 //! exerts no pressure; the collision pass still keeps particles out of it.
+//!
+//! The kernel is the solver's: `dfsph` sums the cubic spline, `muller2003` poly6 for the
+//! density and the spiky gradient for the pressure ([`BoundaryKernel`]).
 
 use crate::scene::Obstacle;
 use crate::sim::cubic::CubicKernel;
 use glam::Vec3;
 
+/// The kernel a solver sums the boundary points with: W for its density, ∇W for its
+/// pressure (they may be two kernels, as in `muller2003`).
+pub(crate) trait BoundaryKernel: Copy + std::fmt::Debug {
+    /// Support radius h, metres.
+    fn h(&self) -> f32;
+    /// W(r), 1/m³.
+    fn w(&self, r: f32) -> f32;
+    /// ∇W at offset `d` = x − x_b with length `r`, 1/m⁴ (zero at r = 0 and beyond h).
+    fn grad(&self, d: Vec3, r: f32) -> Vec3;
+}
+
+impl BoundaryKernel for CubicKernel {
+    #[inline]
+    fn h(&self) -> f32 {
+        self.h
+    }
+    #[inline]
+    fn w(&self, r: f32) -> f32 {
+        CubicKernel::w(self, r)
+    }
+    #[inline]
+    fn grad(&self, d: Vec3, r: f32) -> Vec3 {
+        CubicKernel::grad(self, d, r)
+    }
+}
+
 /// The solid geometry seen by the density and pressure sums.
 #[derive(Clone, Debug)]
-pub(crate) struct Akinci2012 {
+pub(crate) struct Akinci2012<K: BoundaryKernel = CubicKernel> {
     /// Lower domain corner, metres.
     min: Vec3,
     /// Upper domain corner, metres.
@@ -35,8 +64,8 @@ pub(crate) struct Akinci2012 {
     moving: Vec<MovingSolid>,
     /// Lattice spacing s, metres.
     spacing: f32,
-    /// The density kernel.
-    kernel: CubicKernel,
+    /// The density and pressure kernel.
+    kernel: K,
 }
 
 /// A moving obstacle and where it is at the time last set.
@@ -54,7 +83,7 @@ struct MovingSolid {
 /// neighbour range, so 2·6 + 1 = 13 suffice; a few spare).
 const MAX_AXIS: usize = 16;
 
-impl Akinci2012 {
+impl<K: BoundaryKernel> Akinci2012<K> {
     /// The solid of a domain box and its obstacles (moving ones at their t = 0 place),
     /// sampled on the lattice of spacing `spacing` (metres).
     pub(crate) fn new(
@@ -63,7 +92,7 @@ impl Akinci2012 {
         open_top: bool,
         obstacles: &[Obstacle],
         spacing: f32,
-        kernel: CubicKernel,
+        kernel: K,
     ) -> Self {
         let (moving, still): (Vec<_>, Vec<_>) =
             obstacles.iter().partition(|o| o.motion().is_some());
@@ -134,7 +163,7 @@ impl Akinci2012 {
     /// The share of one moving obstacle: its t = 0 lattice points, carried by its offset,
     /// that are not solid already (a point beyond a wall counts once, as the wall's).
     fn moving_at(&self, m: &MovingSolid, x: Vec3) -> (f32, Vec3) {
-        let h = self.kernel.h;
+        let h = self.kernel.h();
         let xr = x - m.offset;
         if gap(&m.shape, xr) >= h {
             return (0.0, Vec3::ZERO);
@@ -166,7 +195,7 @@ impl Akinci2012 {
     /// `x` (at most [`MAX_AXIS`] of them).
     #[inline]
     fn lattice_near(&self, x: Vec3, a: usize, mut f: impl FnMut(f32)) {
-        let (h, s, lo) = (self.kernel.h, self.spacing, self.min[a]);
+        let (h, s, lo) = (self.kernel.h(), self.spacing, self.min[a]);
         let first = ((x[a] - h - lo) / s - 0.5).ceil() as i64;
         let last = ((x[a] + h - lo) / s - 0.5).floor() as i64;
         let mut n = 0;
@@ -184,7 +213,7 @@ impl Akinci2012 {
     fn add_point(&self, x: Vec3, b: Vec3, sum: &mut (f32, Vec3)) {
         let d = x - b;
         let r = d.length();
-        if r < self.kernel.h {
+        if r < self.kernel.h() {
             sum.0 += self.kernel.w(r);
             sum.1 += self.kernel.grad(d, r);
         }
@@ -193,7 +222,7 @@ impl Akinci2012 {
     /// The walls' and still obstacles' share.
     #[inline]
     fn still_at(&self, x: Vec3) -> (f32, Vec3) {
-        let h = self.kernel.h;
+        let h = self.kernel.h();
         let near_wall = (0..3).any(|a| {
             x[a] - self.min[a] < h || (self.max[a] - x[a] < h && !(a == 2 && self.open_top))
         });

@@ -4,15 +4,19 @@
 //! - `akinci2012`: Akinci et al. 2012 boundary particles, the solid's share of the density
 //!   and pressure sums, for solvers whose pressure solve needs the solid to push back
 //!   (`dfsph`).
+//! - `muller_walls`: the same boundary particles summed with `muller2003`'s kernels and
+//!   pushing with its pressure form.
 //!
 //! A pressure solver sums the solid through [`BoundaryModel`]: another model (volume maps,
 //! wall pressure mirroring) is a new file, a variant and its arms in the match below.
 
 mod akinci2012;
 mod collisions;
+mod muller_walls;
 
 pub(crate) use akinci2012::Akinci2012;
 pub(crate) use collisions::Collisions;
+pub(crate) use muller_walls::MullerWalls;
 
 use glam::Vec3;
 

@@ -25,8 +25,8 @@ use muller2003::Muller2003;
 /// The scene's solver and its state.
 #[derive(Clone, Debug)]
 pub(crate) enum Solver {
-    /// Müller, Charypar & Gross 2003.
-    Muller2003(Muller2003),
+    /// Müller, Charypar & Gross 2003 (boxed: its boundary geometry makes it large).
+    Muller2003(Box<Muller2003>),
     /// Bender & Koschier 2015 (boxed: its buffers make it far larger than the other).
     Dfsph(Box<Dfsph>),
 }
@@ -55,7 +55,9 @@ impl Solver {
     pub(crate) fn new(scene: &Scene, fluid: &FluidParams) -> Self {
         let gravity = Vec3::from_array(scene.gravity);
         match scene.solver.method {
-            SolverMethod::Muller2003 => Self::Muller2003(Muller2003::new(fluid, gravity)),
+            SolverMethod::Muller2003 => {
+                Self::Muller2003(Box::new(Muller2003::new(scene, fluid, gravity)))
+            }
             SolverMethod::Dfsph => Self::Dfsph(Box::new(Dfsph::for_scene(scene, fluid, gravity))),
         }
     }
@@ -69,10 +71,20 @@ impl Solver {
         }
     }
 
+    /// The mass the density pass sums with, kg: `muller2003`'s lattice-calibrated SPH
+    /// mass; `dfsph` recomputes the density with its own kernel, so the particle mass
+    /// `fluid.mass` serves there.
+    pub(crate) fn density_mass(&self, fluid: &FluidParams) -> f32 {
+        match self {
+            Self::Muller2003(m) => m.sph_mass(),
+            Self::Dfsph(_) => fluid.mass,
+        }
+    }
+
     /// Places moving solids where they are at time `t`, seconds, before a substep.
     pub(crate) fn set_time(&mut self, t: f64) {
         match self {
-            Self::Muller2003(_) => {}
+            Self::Muller2003(m) => m.set_time(t),
             Self::Dfsph(d) => d.set_time(t),
         }
     }

@@ -24,9 +24,16 @@
 //!
 //! The pass writes the kicked velocity v + a dt into a separate buffer (neighbours still
 //! read the old velocities) and reports the largest acceleration for the next step's limit.
+//!
+//! The SPH sums use the particle mass over the resting lattice's poly6 sum, so a resting
+//! lattice reads exactly ρ0 (as `dfsph` does): with ρ0 s³ a lattice reads 0.96–1.01 ρ0
+//! depending on h/s, and a weightless ball under a stiff k would burst or collapse by that
+//! much. Walls and obstacles are boundary particles ([`MullerWalls`]): their share of the
+//! density is added before the forces and their push after.
 
 use super::Kick;
-use crate::scene::FluidParams;
+use crate::scene::{FluidParams, Scene};
+use crate::sim::boundary::MullerWalls;
 use crate::sim::kernels::Kernels;
 use crate::sim::neighbours::{CHUNK, NeighbourLists};
 use crate::sim::particles::Particles;
@@ -42,14 +49,18 @@ pub(crate) struct Muller2003 {
     params: ForceParams,
     /// The density the state equation reads when δ > 0, kg/m³; empty otherwise.
     filtered: Vec<f32>,
+    /// The walls' and obstacles' boundary particles.
+    walls: MullerWalls,
 }
 
 impl Muller2003 {
-    /// The solver for resolved fluid parameters and gravity (m/s²).
-    pub(crate) fn new(fluid: &FluidParams, gravity: Vec3) -> Self {
+    /// The solver for a scene's walls and obstacles, its resolved fluid parameters and
+    /// gravity (m/s²).
+    pub(crate) fn new(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Self {
+        let kernels = Kernels::new(fluid.kernel_radius);
         let params = ForceParams {
-            kernels: Kernels::new(fluid.kernel_radius),
-            mass: fluid.mass,
+            kernels,
+            mass: fluid.mass / kernels.poly6_lattice_sum(fluid.spacing),
             rest_density: fluid.rest_density,
             stiffness: fluid.stiffness,
             viscosity: fluid.viscosity,
@@ -66,7 +77,18 @@ impl Muller2003 {
         Self {
             params,
             filtered: Vec::new(),
+            walls: MullerWalls::new(scene, fluid.spacing, kernels),
         }
+    }
+
+    /// The mass in the SPH sums, kg (see the module doc): the density pass's.
+    pub(crate) fn sph_mass(&self) -> f32 {
+        self.params.mass
+    }
+
+    /// Places moving obstacles where they are at time `t`, seconds (before a substep).
+    pub(crate) fn set_time(&mut self, t: f64) {
+        self.walls.set_time(t);
     }
 
     /// Pressure of particle i in the last kick, Pa: the state equation on the density it
@@ -79,7 +101,7 @@ impl Muller2003 {
 
     /// Bytes of heap the filtered density holds.
     pub(crate) fn heap_bytes(&self) -> usize {
-        self.filtered.capacity() * 4
+        self.filtered.capacity() * 4 + self.walls.heap_bytes()
     }
 
     /// The CFL limit λ h / (v_max + c), seconds, for the largest speed `speed` (m/s), with
@@ -89,17 +111,20 @@ impl Muller2003 {
     }
 
     /// The kick of one substep, on the density and neighbour lists of the density pass:
-    /// writes v + a dt into `kicked` (m/s) and adds the force pass's wall-clock seconds to
-    /// `phases.pressure`.
+    /// adds the solid's share to the density, writes v + a dt into `kicked` (m/s) and adds
+    /// the force pass's wall-clock seconds to `phases.pressure`.
     pub(crate) fn kick(
         &mut self,
-        p: &Particles,
+        p: &mut Particles,
         lists: &NeighbourLists,
         dt: f32,
         kicked: &mut [Vec3],
         phases: &mut PhaseTimes,
     ) -> Kick {
         let clock = Instant::now();
+        let (mass, rho0) = (self.params.mass, self.params.rest_density);
+        self.walls
+            .add_density(&p.position, &mut p.density, mass, rho0);
         let eos_density = if self.params.density_diffusion > 0.0 {
             self.filtered.resize(p.len(), 0.0);
             diffuse_density(
@@ -113,7 +138,7 @@ impl Muller2003 {
         } else {
             &p.density[..]
         };
-        let stats = force_pass(
+        let mut stats = force_pass(
             &self.params,
             &p.position,
             &p.velocity,
@@ -123,6 +148,16 @@ impl Muller2003 {
             dt,
             kicked,
         );
+        let (v2, a2) = self.walls.push(
+            &p.density,
+            |i| self.params.pressure(eos_density[i]),
+            mass / rho0,
+            self.params.viscosity,
+            dt,
+            kicked,
+        );
+        stats.max_speed2 = stats.max_speed2.max(v2);
+        stats.max_accel2 = stats.max_accel2.max(a2);
         phases.pressure += clock.elapsed().as_secs_f64();
         Kick {
             non_finite: stats.non_finite,
@@ -157,6 +192,13 @@ struct ForceParams {
     artificial_viscosity: f32,
     /// δ of the density filter, dimensionless (0: off).
     density_diffusion: f32,
+}
+
+impl ForceParams {
+    /// The state equation, Pa, at density `rho` (kg/m³).
+    fn pressure(&self, rho: f32) -> f32 {
+        (self.stiffness * (rho - self.rest_density)).max(self.pressure_floor)
+    }
 }
 
 /// Writes the δ-SPH filtered density ρ̃ (see the module doc) into `out`, kg/m³.
