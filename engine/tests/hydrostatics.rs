@@ -240,10 +240,7 @@ fn ball(method: &str, fluid: serde_json::Value) -> Scene {
         "gravity": [0.0, 0.0, 0.0],
         "fluid": f,
         "solver": { "method": method },
-        "spheres": [{ "center": [0.15, 0.15, 0.15], "radius": 0.06 }],
-        // Off the lattice, so the ball's own pressures act from the start.
-        "jitter": 0.1,
-        "seed": 7
+        "spheres": [{ "center": [0.15, 0.15, 0.15], "radius": 0.06 }]
     }))
 }
 
