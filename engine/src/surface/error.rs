@@ -108,6 +108,14 @@ pub enum ParamRule {
     /// Strictly inside (0, 1).
     #[error("lie strictly between 0 and 1")]
     StrictlyBetweenZeroAndOne,
+    /// Within a closed range (an anisotropic-kernel knob).
+    #[error("lie between {min} and {max}")]
+    Between {
+        /// Smallest value allowed.
+        min: f32,
+        /// Largest value allowed.
+        max: f32,
+    },
     /// 0, or strictly between the iso-level and 1.
     #[error("be 0 (off) or between iso_level ({iso_level}) and 1")]
     OffOrAboveIso {

@@ -21,6 +21,8 @@ use glam::{IVec3, Vec3};
 use rayon::prelude::*;
 
 use super::SurfaceError;
+use super::anisotropy::Ellipsoid;
+use super::ellipsoid_splat::{reach, splat_ellipsoid};
 use crate::neighbourhood::CellBins;
 use crate::sim::kernels::poly6_cube;
 // Blocks are the neighbour bins' cells: a block's key is its cell key.
@@ -86,14 +88,14 @@ impl Lattice {
 /// `x.floor() as i32` for |x| < 2³¹, without the libm call that `floor` is on baseline
 /// x86-64 (no SSE4.1): truncate, then step down where truncation rounded up.
 #[inline]
-fn floor(x: f32) -> i32 {
+pub(crate) fn floor(x: f32) -> i32 {
     let t = x as i32;
     t - i32::from((t as f32) > x)
 }
 
 /// `x.ceil() as i32` for |x| < 2³¹, likewise.
 #[inline]
-fn ceil(x: f32) -> i32 {
+pub(crate) fn ceil(x: f32) -> i32 {
     let t = x as i32;
     t + i32::from((t as f32) < x)
 }
@@ -106,32 +108,53 @@ pub(crate) fn poly6_term(dx: f32, dy: f32, dz: f32) -> f32 {
     poly6_cube(1.0 - (dx * dx + (dy * dy + dz * dz)))
 }
 
-/// Finds the blocks each particle reaches (including their halos) and groups particles by
-/// block, keyed by [`key_of`]. Errors on a non-finite position or one too far from the
-/// origin for the grid.
-pub(crate) fn bin_particles(
+/// Errors on a non-finite position or one too far from the origin for the grid (with
+/// kernels reaching up to `reach` metres).
+pub(crate) fn check_positions(
     positions: &[Vec3],
     lattice: &Lattice,
-) -> Result<CellBins, SurfaceError> {
+    reach: f32,
+) -> Result<(), SurfaceError> {
     if let Some(index) = positions.iter().position(|p| !p.is_finite()) {
         return Err(SurfaceError::NonFinitePosition { index });
     }
-    let limit = (MAX_INDEX - 4.0 * lattice.radius * lattice.inv_cell) * lattice.cell;
+    let limit = (MAX_INDEX - 4.0 * reach * lattice.inv_cell) * lattice.cell;
     if let Some(index) = positions.iter().position(|p| p.abs().max_element() > limit) {
         return Err(SurfaceError::OutOfRange { index, limit });
     }
-    let ranges: Vec<(IVec3, IVec3)> = positions
-        .par_iter()
-        .map(|&p| block_range(p, lattice))
-        .collect();
+    Ok(())
+}
+
+/// Finds the blocks each particle's kernel reaches (including their halos) and groups
+/// particles by block, keyed by [`key_of`]: the round kernels of `lattice`, or `kernels`
+/// (positions checked with [`check_positions`] first).
+pub(crate) fn bin_particles(
+    positions: &[Vec3],
+    kernels: Option<&[Ellipsoid]>,
+    lattice: &Lattice,
+) -> Result<CellBins, SurfaceError> {
+    let reach_m = kernels.map_or(lattice.radius, |k| {
+        k.iter()
+            .fold(lattice.radius, |m, e| m.max(e.half.max_element()))
+    });
+    check_positions(positions, lattice, reach_m)?;
+    let ranges: Vec<(IVec3, IVec3)> = match kernels {
+        None => positions
+            .par_iter()
+            .map(|&p| block_range(lattice.support(p)))
+            .collect(),
+        Some(k) => k
+            .par_iter()
+            .map(|e| block_range(reach(e, lattice)))
+            .collect(),
+    };
     Ok(CellBins::new(&ranges))
 }
 
-/// The first and last block (inclusive, per axis) whose stored points a particle at `p`
-/// reaches: block b's stored points run from o − 1 to o + BLOCK + 1, o = b·BLOCK +
-/// [`BLOCK_ORIGIN`].
-fn block_range(p: Vec3, lattice: &Lattice) -> (IVec3, IVec3) {
-    let (lo, hi) = lattice.support(p);
+/// The first and last block (inclusive, per axis) whose stored points a kernel reaching the
+/// grid points `lo..=hi` reaches: block b's stored points run from o − 1 to o + BLOCK + 1,
+/// o = b·BLOCK + [`BLOCK_ORIGIN`].
+fn block_range((lo, hi): (IVec3, IVec3)) -> (IVec3, IVec3) {
     let b = IVec3::splat(BLOCK);
     let first = |i: IVec3| (i - BLOCK_ORIGIN).div_euclid(b);
     (first(lo - 2), first(hi + 1))
@@ -146,6 +169,8 @@ pub struct Sources<'a> {
     pub speeds: Option<&'a [f32]>,
     /// Volume factors (≥ 1) for sparse particles, when spray boosting is on.
     pub factors: Option<&'a [f32]>,
+    /// Anisotropic kernels, when the field uses them instead of round ones.
+    pub kernels: Option<&'a [Ellipsoid]>,
 }
 
 /// Lanes of one splat chunk: a row of a particle's support is added in chunks of this many
@@ -250,10 +275,18 @@ impl BlockField {
             self.speed.clear();
         }
         let mut fp = Footprint::new();
+        let base = self.base();
         for &j in members {
             let j = j as usize;
-            let p = particles.positions[j];
             let factor = particles.factors.map_or(1.0, |f| f[j]);
+            let p = match particles.kernels {
+                Some(kernels) if !kernels[j].round => {
+                    splat_ellipsoid(&mut self.values, base, &kernels[j], factor, lattice, None);
+                    continue;
+                }
+                Some(kernels) => kernels[j].centre,
+                None => particles.positions[j],
+            };
             if fp.reset(self.base(), p, lattice) {
                 splat(&mut self.values, &fp, factor, None);
             }
@@ -301,7 +334,22 @@ impl BlockField {
         let mut fp = Footprint::new();
         for &j in members {
             let j = j as usize;
-            let p = particles.positions[j];
+            let p = match particles.kernels {
+                Some(kernels) if !kernels[j].round => {
+                    let weight = particles.factors.map_or(1.0, |f| f[j]) * speeds[j];
+                    splat_ellipsoid(
+                        &mut self.speed,
+                        base,
+                        &kernels[j],
+                        weight,
+                        lattice,
+                        Some(rows),
+                    );
+                    continue;
+                }
+                Some(kernels) => kernels[j].centre,
+                None => particles.positions[j],
+            };
             let (lo, hi) = lattice.support(p);
             let (lo, hi) = (lo.max(base) - base, hi.min(base + SIDE as i32 - 1) - base);
             if lo.cmpgt(hi).any() {
@@ -428,6 +476,7 @@ mod tests {
             positions: &positions,
             speeds: None,
             factors: None,
+            kernels: None,
         };
         field.fill(IVec3::ZERO, &members, sources, &lattice);
         // Grid point (0, 0, 0), at the lattice's centre.
@@ -435,17 +484,60 @@ mod tests {
         assert!((v - 1.0).abs() < 0.01, "field {v}");
     }
 
+    /// The ellipsoid splat of the round kernel I/h (not snapped to the round path) gives the
+    /// isotropic splat's field to rounding.
+    #[test]
+    fn the_round_ellipsoid_gives_the_isotropic_field() {
+        let spacing = 0.02;
+        let h = 2.0 * spacing;
+        let lattice = Lattice::new(spacing / 2.0, h, spacing * spacing * spacing);
+        let positions: Vec<Vec3> = (0..400)
+            .map(|i| {
+                let t = i as f32;
+                Vec3::new((t * 0.37).sin(), (t * 0.73).cos(), (t * 0.11).sin()) * 0.12
+            })
+            .collect();
+        let kernels: Vec<Ellipsoid> = positions
+            .iter()
+            .map(|&p| Ellipsoid {
+                round: false,
+                ..Ellipsoid::round(p, h)
+            })
+            .collect();
+        let members: Vec<u32> = (0..positions.len() as u32).collect();
+        let sources = Sources {
+            positions: &positions,
+            speeds: None,
+            factors: None,
+            kernels: None,
+        };
+        let (mut iso, mut aniso) = (BlockField::default(), BlockField::default());
+        iso.fill(IVec3::ZERO, &members, sources, &lattice);
+        let kernels = Sources {
+            kernels: Some(&kernels),
+            ..sources
+        };
+        aniso.fill(IVec3::ZERO, &members, kernels, &lattice);
+        let n = SIDE * SIDE * SIDE;
+        let worst = (0..n).fold(0.0f32, |m, i| {
+            m.max((iso.values[i] - aniso.values[i]).abs())
+        });
+        let peak = iso.values[..n].iter().fold(0.0f32, |m, &v| m.max(v));
+        assert!(peak > 0.5, "the cloud reaches the block: {peak}");
+        assert!(worst < 1e-5, "largest difference {worst}");
+    }
+
     #[test]
     fn binning_rejects_bad_positions() {
         let lattice = Lattice::new(0.01, 0.04, 8e-6);
         let nan = [Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 0.0)];
         assert!(matches!(
-            bin_particles(&nan, &lattice),
+            bin_particles(&nan, None, &lattice),
             Err(SurfaceError::NonFinitePosition { index: 1 })
         ));
         let far = [Vec3::new(0.0, 1e6, 0.0)];
         assert!(matches!(
-            bin_particles(&far, &lattice),
+            bin_particles(&far, None, &lattice),
             Err(SurfaceError::OutOfRange { index: 0, .. })
         ));
     }

@@ -23,9 +23,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod anisotropy;
 pub mod checks;
 #[cfg(test)]
 mod dense_reference;
+mod ellipsoid_splat;
 mod error;
 pub mod field;
 pub mod lut;
@@ -40,6 +42,7 @@ mod tests;
 use glam::Vec3;
 use rayon::prelude::*;
 
+pub use anisotropy::AnisotropyParams;
 pub use error::{ParamRule, SurfaceError};
 
 use crate::mesh::Mesh;
@@ -121,6 +124,35 @@ impl SurfaceOverrides {
     }
 }
 
+/// Which kernel the colour field is summed with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SurfaceKernel {
+    /// Round poly6 kernels on the particles themselves: the reference.
+    Isotropic,
+    /// Yu & Turk 2013 ellipsoids from each particle's neighbourhood, on smoothed centres
+    /// (see [`anisotropy`]): flat water meshes flat.
+    Anisotropic(AnisotropyParams),
+}
+
+impl SurfaceKernel {
+    /// The kernel's name as the CLI and the service spell it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SurfaceKernel::Isotropic => "isotropic",
+            SurfaceKernel::Anisotropic(_) => "anisotropic",
+        }
+    }
+
+    /// The kernel named `name` ("isotropic" or "anisotropic", with Yu & Turk's settings).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "isotropic" => Some(SurfaceKernel::Isotropic),
+            "anisotropic" => Some(SurfaceKernel::Anisotropic(AnisotropyParams::yu_turk())),
+            _ => None,
+        }
+    }
+}
+
 /// Knobs of the surface extraction. Build with [`SurfaceParams::for_spacing`] and change
 /// what you need; [`SurfaceParams::validate`] says what is out of range.
 #[derive(Clone, Debug, PartialEq)]
@@ -146,6 +178,8 @@ pub struct SurfaceParams {
     /// Most grid cells the sparse grid may sample; past it [`extract`] fails with
     /// [`SurfaceError::TooManyCells`]. Default 2²⁷ (≈134 M cells, ≈1 s of work).
     pub max_cells: u64,
+    /// The field's kernel. Default: anisotropic with Yu & Turk's settings.
+    pub kernel: SurfaceKernel,
 }
 
 impl SurfaceParams {
@@ -168,6 +202,7 @@ impl SurfaceParams {
             smoothing_iterations: 2,
             min_particle_field: 0.0,
             max_cells: 1 << 27,
+            kernel: SurfaceKernel::Anisotropic(AnisotropyParams::yu_turk()),
         }
     }
 
@@ -208,6 +243,11 @@ impl SurfaceParams {
             };
             return bad("min_particle_field", m, rule);
         }
+        if let SurfaceKernel::Anisotropic(a) = &self.kernel
+            && let Some((param, value, (min, max))) = a.out_of_range()
+        {
+            return bad(param, value, ParamRule::Between { min, max });
+        }
         if self.smoothing_iterations > MAX_SMOOTHING_ITERATIONS {
             return Err(SurfaceError::SmoothingIterations {
                 value: self.smoothing_iterations,
@@ -246,7 +286,17 @@ pub fn extract(
         params.kernel_radius,
         params.particle_volume(),
     );
-    let lists = field::bin_particles(positions, &lattice)?;
+    field::check_positions(positions, &lattice, lattice.radius)?;
+    let kernels = match &params.kernel {
+        SurfaceKernel::Isotropic => None,
+        SurfaceKernel::Anisotropic(a) => Some(anisotropy::ellipsoids(
+            positions,
+            params.kernel_radius,
+            params.particle_volume(),
+            a,
+        )),
+    };
+    let lists = field::bin_particles(positions, kernels.as_deref(), &lattice)?;
     let cells = lists.keys.len() as u64 * (field::BLOCK as u64).pow(3);
     if cells > params.max_cells {
         return Err(SurfaceError::TooManyCells {
@@ -260,6 +310,7 @@ pub fn extract(
         positions,
         speeds: speeds.as_deref(),
         factors: factors.as_deref(),
+        kernels: kernels.as_deref(),
     };
     let iso = params.iso_level;
     let blocks: Vec<_> = (0..lists.keys.len())

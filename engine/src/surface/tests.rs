@@ -5,7 +5,7 @@ use glam::{IVec3, Vec3};
 
 use super::checks::{components, edge_report, enclosed_volume};
 use super::dense_reference::dense_triangles;
-use super::{SurfaceError, SurfaceParams, extract};
+use super::{AnisotropyParams, SurfaceError, SurfaceKernel, SurfaceParams, extract};
 use crate::mesh::Mesh;
 
 /// A repeatable pseudo-random number in [0, 1) for `i` (splitmix64).
@@ -95,7 +95,10 @@ fn a_resting_layer_has_a_flat_top() {
     let spacing = 0.02;
     let n = IVec3::new(40, 40, 6);
     let positions = block(Vec3::new(-0.4, -0.4, 0.0), n, spacing, 0.1);
-    let params = SurfaceParams::for_spacing(spacing);
+    let params = SurfaceParams {
+        kernel: SurfaceKernel::Isotropic,
+        ..SurfaceParams::for_spacing(spacing)
+    };
     let mesh = extract(&positions, None, &params).expect("extract");
     assert_closed(&mesh);
     let rms = top_roughness(&mesh, 0.25);
@@ -122,6 +125,88 @@ fn a_resting_layer_has_a_flat_top() {
     assert!(raw_rms > rms, "smoothing did not reduce the bumps");
 }
 
+/// Anisotropic kernels flatten a jittered layer's top more than isotropic ones, with or
+/// without Taubin smoothing, and keep its volume.
+#[test]
+fn anisotropic_kernels_flatten_a_jittered_layer() {
+    let spacing = 0.02;
+    let n = IVec3::new(40, 40, 10);
+    let positions = block(Vec3::new(-0.4, -0.4, 0.0), n, spacing, 0.25);
+    for smoothing in [0, 2] {
+        let aniso = SurfaceParams {
+            smoothing_iterations: smoothing,
+            ..SurfaceParams::for_spacing(spacing)
+        };
+        let iso = SurfaceParams {
+            kernel: SurfaceKernel::Isotropic,
+            ..aniso.clone()
+        };
+        let (a, i) = (
+            extract(&positions, None, &aniso).expect("extract"),
+            extract(&positions, None, &iso).expect("extract"),
+        );
+        assert_closed(&a);
+        let (ra, ri) = (top_tilt_deg(&a, 0.25), top_tilt_deg(&i, 0.25));
+        eprintln!(
+            "jittered layer, smoothing {smoothing}: top normals {ra:.2}° (anisotropic) vs \
+             {ri:.2}° (isotropic) RMS from vertical"
+        );
+        assert!(ra < 0.8 * ri, "anisotropic {ra}° vs isotropic {ri}°");
+        let carried = positions.len() as f64 * f64::from(spacing).powi(3);
+        let error = enclosed_volume(&a) / carried - 1.0;
+        assert!(error.abs() < 0.03, "volume error {error:+.4}");
+    }
+}
+
+/// With stretching off (every axis 1, no centre smoothing, sparse particles round), the
+/// anisotropic path gives the isotropic mesh bit for bit.
+#[test]
+fn anisotropic_kernels_with_stretching_off_give_the_isotropic_mesh() {
+    let spacing = 0.02;
+    let mut positions = awkward_cloud(5, spacing);
+    positions.extend(block(
+        Vec3::new(0.2, 0.2, 0.0),
+        IVec3::new(12, 9, 5),
+        spacing,
+        0.3,
+    ));
+    let velocities: Vec<Vec3> = (0..positions.len() as u64)
+        .map(|i| jitter(i + 17, 1.0))
+        .collect();
+    let iso = SurfaceParams {
+        kernel: SurfaceKernel::Isotropic,
+        ..SurfaceParams::for_spacing(spacing)
+    };
+    let round = SurfaceParams {
+        kernel: SurfaceKernel::Anisotropic(AnisotropyParams::round()),
+        ..iso.clone()
+    };
+    let a = extract(&positions, Some(&velocities), &round).expect("extract");
+    let i = extract(&positions, Some(&velocities), &iso).expect("extract");
+    assert!(a.triangle_count() > 1000);
+    assert_eq!(a, i);
+    // And the default anisotropic mesh is not that one.
+    let default = extract(
+        &positions,
+        Some(&velocities),
+        &SurfaceParams::for_spacing(spacing),
+    );
+    assert_ne!(default.expect("extract"), i);
+}
+
+/// Lone particles get the sparse kernel (k_n = 0.5): each meshes as a small droplet, where
+/// the isotropic field leaves them under the iso-level.
+#[test]
+fn anisotropic_kernels_mesh_lone_droplets() {
+    let spacing = 0.02;
+    let mut positions = ball(Vec3::new(0.1, 0.0, 0.0), 8.0, spacing, 0.0);
+    positions.extend((0..5).map(|k| Vec3::new(-0.3, 0.1 * k as f32, 0.2)));
+    let params = SurfaceParams::for_spacing(spacing);
+    let mesh = extract(&positions, None, &params).expect("extract");
+    assert_closed(&mesh);
+    assert_eq!(components(&mesh), 6, "the ball and five droplets");
+}
+
 /// RMS height deviation, m, of the upward-facing vertices within `half` m of the layer's
 /// centre axis (away from its rounded edges).
 fn top_roughness(mesh: &Mesh, half: f32) -> f32 {
@@ -135,6 +220,20 @@ fn top_roughness(mesh: &Mesh, half: f32) -> f32 {
     assert!(top.len() > 100, "only {} top vertices", top.len());
     let mean = top.iter().sum::<f32>() / top.len() as f32;
     (top.iter().map(|z| (z - mean).powi(2)).sum::<f32>() / top.len() as f32).sqrt()
+}
+
+/// RMS angle from vertical, degrees, of the upward-facing vertex normals within `half` m of
+/// the layer's centre axis.
+fn top_tilt_deg(mesh: &Mesh, half: f32) -> f64 {
+    let tilts: Vec<f64> = mesh
+        .positions
+        .iter()
+        .zip(&mesh.normals)
+        .filter(|(p, n)| n.z > 0.5 && p.x.abs() < half && p.y.abs() < half)
+        .map(|(_, n)| f64::from(n.z.min(1.0)).acos().to_degrees())
+        .collect();
+    assert!(tilts.len() > 100, "only {} top vertices", tilts.len());
+    (tilts.iter().map(|a| a * a).sum::<f64>() / tilts.len() as f64).sqrt()
 }
 
 /// A cloud that exercises block boundaries: two jittered balls straddling block faces and
@@ -173,10 +272,12 @@ fn sparse_and_dense_marching_cubes_give_the_same_triangles() {
     let spacing = 0.02;
     for seed in 0..3 {
         let positions = awkward_cloud(seed, spacing);
+        // The dense reference sums round kernels.
         let params = SurfaceParams {
             smoothing_iterations: 0,
             // One seed runs the spray boost through both paths too.
             min_particle_field: if seed == 2 { 0.6 } else { 0.0 },
+            kernel: SurfaceKernel::Isotropic,
             ..SurfaceParams::for_spacing(spacing)
         };
         let mesh = extract(&positions, None, &params).expect("extract");
@@ -232,16 +333,28 @@ fn the_mesh_is_the_same_at_one_and_two_threads() {
     let velocities: Vec<Vec3> = (0..positions.len() as u64)
         .map(|i| jitter(i, 1.0))
         .collect();
-    let params = SurfaceParams::for_spacing(spacing);
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool");
-        pool.install(|| extract(&positions, Some(&velocities), &params))
-            .expect("extract")
-    };
-    assert_eq!(run(1), run(2));
+    for kernel in [
+        SurfaceKernel::Isotropic,
+        SurfaceParams::for_spacing(spacing).kernel,
+    ] {
+        let params = SurfaceParams {
+            kernel,
+            ..SurfaceParams::for_spacing(spacing)
+        };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool");
+            pool.install(|| extract(&positions, Some(&velocities), &params))
+                .expect("extract")
+        };
+        let one = run(1);
+        assert!(one.triangle_count() > 100);
+        for threads in [2, 3, 8] {
+            assert_eq!(one, run(threads), "{} at {threads} threads", kernel.name());
+        }
+    }
 }
 
 #[test]
@@ -336,9 +449,11 @@ fn spray_boost_meshes_lone_droplets_and_leaves_bulk_water_alone() {
         .map(|k| Vec3::new(-0.3, 0.1 * k as f32, 0.2))
         .collect();
     positions.extend(&lone);
-    // Unsmoothed: Taubin shrinks a blob this small towards its centre.
+    // Unsmoothed: Taubin shrinks a blob this small towards its centre. Isotropic: the
+    // anisotropic kernels mesh lone droplets without the boost.
     let plain = SurfaceParams {
         smoothing_iterations: 0,
+        kernel: SurfaceKernel::Isotropic,
         ..SurfaceParams::for_spacing(spacing)
     };
     let off = extract(&positions, None, &plain).expect("extract");

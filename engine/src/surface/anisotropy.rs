@@ -1,0 +1,421 @@
+//! Yu & Turk 2013 anisotropic kernels: each particle's kernel is an ellipsoid shaped by the
+//! weighted covariance of its neighbours, centred on a Laplacian-smoothed position, so flat
+//! water meshes flat and thin sheets stay thin.
+//!
+//! For particle i with neighbours j within the radius r (itself included), weights
+//! `w_ij = 1 − (|x_j − x_i| / r)³` give the weighted mean `x̂_i = Σ w x_j / Σ w` and the
+//! covariance `C_i = Σ w (x_j − x̂_i)(x_j − x̂_i)ᵀ / Σ w`. Its eigen-decomposition
+//! `C = R diag(σ₁ ≥ σ₂ ≥ σ₃) Rᵀ` gives the axes: with more than `N_ε` neighbours,
+//! `σ₂, σ₃ ← max(σ, σ₁ / k_r)`; otherwise all axes are `k_n`. The kernel is
+//! `W(x) = det(G) P(|G (x − x̄_i)|)` with `G = (1/h) R Σ̃⁻¹ Rᵀ`, P the poly6 profile, and the
+//! centre `x̄_i = (1 − λ) x_i + λ x̂_i`.
+//!
+//! One change from the paper: its `k_s` = 1400 is tied to its length unit. Here the
+//! stretched axes are divided by their geometric mean (then scaled by `k_s`, default 1), so a
+//! well-surrounded particle's kernel keeps the isotropic kernel's volume and peak whatever
+//! the spacing, and an isotropic neighbourhood gives exactly the isotropic kernel.
+//!
+//! Sums run over the 5 × 5 × 5 cells of r/2 around a particle in a fixed order (the shared
+//! sparse neighbour bins, each cell's particles in index order), so the kernels are the same
+//! at every thread count.
+
+use glam::{IVec3, Mat3, Vec3};
+use rayon::prelude::*;
+
+use std::ops::Range;
+
+use crate::neighbourhood::{CellBins, cell_key, key_cell};
+
+/// Neighbour cells per axis: cells of r/2, so the 5 × 5 × 5 around a particle's cell hold
+/// its whole radius-r ball with 42 % fewer candidates than 27 cells of r.
+const CELLS: i32 = 5;
+
+/// The knobs of the anisotropic kernels (Yu & Turk 2013's r, λ, k_r, k_s, k_n, N_ε).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnisotropyParams {
+    /// Radius r of the neighbourhood whose covariance shapes a kernel, in kernel radii, in
+    /// [1, 3]. Default 2 (4 spacings at the default kernel radius, ≈ 270 neighbours in bulk
+    /// water); the covariance pass costs ∝ r³.
+    pub neighbour_scale: f32,
+    /// Laplacian smoothing λ of the kernel centres toward their neighbours' weighted mean,
+    /// dimensionless in [0, 1]; 0 keeps the particles' own positions. Default 0: the paper's
+    /// 0.9 pulls every free surface and wall-side face in by about a spacing (a resting tank
+    /// loses a fifth of its volume; docs/benchmarks.md).
+    pub centre_smoothing: f32,
+    /// k_r: most ratio of a kernel's longest axis to its shortest, ≥ 1; 1 keeps every kernel
+    /// round. Default 4.
+    pub max_stretch: f32,
+    /// k_s: scale of a well-surrounded particle's axes (relative to the kernel radius, after
+    /// the axes are divided by their geometric mean), > 0. Default 1.
+    pub stretch_scale: f32,
+    /// k_n: scale of a sparse particle's (round) kernel, relative to the kernel radius, > 0.
+    /// Default 0.5: a lone droplet meshes as a sphere of about half a spacing.
+    pub sparse_scale: f32,
+    /// N_ε: a particle with this many neighbours or fewer (itself included) is sparse.
+    /// Default 25 at the default radius (a tenth of bulk water's count).
+    pub min_neighbours: u32,
+}
+
+impl AnisotropyParams {
+    /// Yu & Turk's settings (k_r = 4, k_n = 0.5, N_ε = 25, r = 2h), without the centre
+    /// smoothing (see [`AnisotropyParams::centre_smoothing`]).
+    pub fn yu_turk() -> Self {
+        Self {
+            neighbour_scale: 2.0,
+            centre_smoothing: 0.0,
+            max_stretch: 4.0,
+            stretch_scale: 1.0,
+            sparse_scale: 0.5,
+            min_neighbours: 25,
+        }
+    }
+
+    /// Settings under which every kernel is the isotropic one on the particle itself: the
+    /// reference the anisotropic path is tested against.
+    pub fn round() -> Self {
+        Self {
+            centre_smoothing: 0.0,
+            max_stretch: 1.0,
+            sparse_scale: 1.0,
+            ..Self::yu_turk()
+        }
+    }
+
+    /// The first knob out of its range, if any: name, value, (min, max). The bounds keep a
+    /// kernel's reach within a few kernel radii, so cost stays bounded.
+    pub(crate) fn out_of_range(&self) -> Option<(&'static str, f32, (f32, f32))> {
+        [
+            ("neighbour_scale", self.neighbour_scale, (1.0, 3.0)),
+            ("centre_smoothing", self.centre_smoothing, (0.0, 1.0)),
+            ("max_stretch", self.max_stretch, (1.0, 16.0)),
+            ("stretch_scale", self.stretch_scale, (0.25, 2.0)),
+            ("sparse_scale", self.sparse_scale, (0.25, 2.0)),
+        ]
+        .into_iter()
+        .find(|(_, v, (lo, hi))| !(v >= lo && v <= hi))
+    }
+}
+
+/// One particle's kernel: where it sits, its shape and how far it reaches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ellipsoid {
+    /// Kernel centre (the smoothed position), m.
+    pub centre: Vec3,
+    /// G: maps an offset from the centre (m) to kernel units, where |G d| < 1 is the support;
+    /// symmetric, 1/m.
+    pub g: Mat3,
+    /// `det(G) h³`: the kernel's peak relative to the isotropic kernel's, dimensionless.
+    pub scale: f32,
+    /// Half-extents of the support's bounding box on each axis, m.
+    pub half: Vec3,
+    /// The kernel is the round one of radius h on `centre` (every axis within
+    /// [`ROUND_TOLERANCE`] of 1, snapped to 1), so the field takes the isotropic splat.
+    pub round: bool,
+}
+
+/// Largest difference of a kernel's axes from 1 (in kernel radii) that is snapped to the
+/// round kernel: deep water, where the field is far from the iso-level, takes the faster
+/// isotropic splat.
+pub const ROUND_TOLERANCE: f32 = 0.03;
+
+impl Ellipsoid {
+    /// The round kernel of radius `h` (m) on `centre`.
+    pub fn round(centre: Vec3, h: f32) -> Self {
+        Self {
+            centre,
+            g: Mat3::from_diagonal(Vec3::splat(1.0 / h)),
+            scale: 1.0,
+            half: Vec3::splat(h),
+            round: true,
+        }
+    }
+}
+
+/// The kernel of every particle (radius `h`, m; each particle carrying `volume` m³),
+/// indexed like `positions`.
+///
+/// A particle whose 5 × 5 × 5 cells are all at least half as full as resting water is deep
+/// in it: more than r from any free surface, so its kernel cannot reach the iso-surface
+/// and its shape cannot change the mesh. It gets the round kernel without a covariance,
+/// which is where most of the time would go in bulk water.
+pub fn ellipsoids(positions: &[Vec3], h: f32, volume: f32, p: &AnisotropyParams) -> Vec<Ellipsoid> {
+    let r = p.neighbour_scale * h;
+    let inv_cell = 2.0 / r;
+    let half_full = (0.5 * (0.5 * r).powi(3) / volume).max(1.0) as usize;
+    let cells: Vec<(IVec3, IVec3)> = positions
+        .par_iter()
+        .map(|&x| {
+            let c = (x * inv_cell).floor().as_ivec3();
+            (c, c)
+        })
+        .collect();
+    let bins = CellBins::new(&cells);
+    let near: Vec<Vec3> = bins
+        .particles
+        .iter()
+        .map(|&i| positions[i as usize])
+        .collect();
+    let per_cell: Vec<Vec<(u32, Ellipsoid)>> = (0..bins.keys.len())
+        .into_par_iter()
+        .map(|k| {
+            let (runs, deep) = neighbour_runs(&bins, key_cell(bins.keys[k]), half_full);
+            bins.particles_of(k)
+                .iter()
+                .map(|&i| {
+                    let x = positions[i as usize];
+                    if deep {
+                        return (i, Ellipsoid::round(x, h));
+                    }
+                    let hood = Neighbourhood::of(x, runs.iter().flat_map(|r| &near[r.clone()]), r);
+                    (i, hood.kernel(x, h, p))
+                })
+                .collect()
+        })
+        .collect();
+    let mut out = vec![Ellipsoid::round(Vec3::ZERO, h); positions.len()];
+    for (i, e) in per_cell.into_iter().flatten() {
+        out[i as usize] = e;
+    }
+    out
+}
+
+/// The runs of `bins.particles` in the 5 × 5 × 5 cells around `c` (one per row of x
+/// neighbours, z outer, y inner), and whether every one of those cells holds at least
+/// `full` particles.
+fn neighbour_runs(bins: &CellBins, c: IVec3, full: usize) -> (Vec<Range<usize>>, bool) {
+    let reach = CELLS / 2;
+    let mut deep = true;
+    let runs = (0..CELLS * CELLS)
+        .map(|row| {
+            let (dy, dz) = (row % CELLS - reach, row / CELLS - reach);
+            let first = cell_key(c + IVec3::new(-reach, dy, dz));
+            let last = cell_key(c + IVec3::new(reach, dy, dz));
+            let a = bins.keys.partition_point(|&k| k < first);
+            let b = bins.keys.partition_point(|&k| k <= last);
+            // Keys of one row are consecutive: all CELLS present, each full enough.
+            deep &= b - a == CELLS as usize
+                && (a..b).all(|i| bins.starts[i + 1] - bins.starts[i] >= full);
+            bins.starts[a]..bins.starts[b]
+        })
+        .filter(|run| !run.is_empty())
+        .collect();
+    (runs, deep)
+}
+
+/// Weighted moments of one particle's neighbourhood, offsets taken from the particle.
+struct Neighbourhood {
+    /// Neighbours within r, the particle itself included.
+    count: u32,
+    /// Weighted mean offset `x̂ − x`, m.
+    mean: Vec3,
+    /// Weighted covariance about the mean, m², as xx, yy, zz, xy, xz, yz.
+    cov: [f64; 6],
+}
+
+impl Neighbourhood {
+    fn of<'a>(x: Vec3, candidates: impl Iterator<Item = &'a Vec3>, r: f32) -> Self {
+        let (r2, inv_r) = (r * r, 1.0 / r);
+        let (mut count, mut sw) = (0u32, 0.0f32);
+        let mut m1 = Vec3::ZERO;
+        let mut m2 = [0.0f32; 6];
+        // Branch-free: a candidate past r gets weight +0.0, which changes no sum (most
+        // candidates are past r, and a branch on it mispredicts).
+        for q in candidates {
+            let d = *q - x;
+            let d2 = d.length_squared();
+            let t = d2.sqrt() * inv_r;
+            let inside = d2 < r2;
+            let w = if inside { 1.0 - t * t * t } else { 0.0 };
+            count += u32::from(inside);
+            sw += w;
+            m1 += w * d;
+            let wd = w * d;
+            m2[0] += wd.x * d.x;
+            m2[1] += wd.y * d.y;
+            m2[2] += wd.z * d.z;
+            m2[3] += wd.x * d.y;
+            m2[4] += wd.x * d.z;
+            m2[5] += wd.y * d.z;
+        }
+        let inv = 1.0 / f64::from(sw);
+        let mean = m1 / sw;
+        let mu = mean.as_dvec3();
+        let cov = [
+            f64::from(m2[0]) * inv - mu.x * mu.x,
+            f64::from(m2[1]) * inv - mu.y * mu.y,
+            f64::from(m2[2]) * inv - mu.z * mu.z,
+            f64::from(m2[3]) * inv - mu.x * mu.y,
+            f64::from(m2[4]) * inv - mu.x * mu.z,
+            f64::from(m2[5]) * inv - mu.y * mu.z,
+        ];
+        Self { count, mean, cov }
+    }
+
+    /// The kernel of the particle at `x` (radius `h`, m) from these moments.
+    fn kernel(&self, x: Vec3, h: f32, p: &AnisotropyParams) -> Ellipsoid {
+        let centre = x + p.centre_smoothing * self.mean;
+        let (values, vectors) = jacobi_eigen(self.cov);
+        let s1 = values[0];
+        let axes = if self.count > p.min_neighbours && s1 > 0.0 {
+            let floor = s1 / f64::from(p.max_stretch);
+            let s = [s1, values[1].max(floor), values[2].max(floor)];
+            let mean = (s[0] * s[1] * s[2]).cbrt();
+            s.map(|v| (f64::from(p.stretch_scale) * v / mean) as f32)
+        } else {
+            [p.sparse_scale; 3]
+        };
+        if axes.iter().all(|a| (a - 1.0).abs() < ROUND_TOLERANCE) {
+            return Ellipsoid::round(centre, h);
+        }
+        let r = Mat3::from_cols(vectors[0], vectors[1], vectors[2]);
+        let inv = Mat3::from_diagonal(Vec3::from_array(axes.map(|a| 1.0 / (a * h))));
+        let g = r * inv * r.transpose();
+        let stretched = r * Mat3::from_diagonal(Vec3::from_array(axes)) * h;
+        let half = Vec3::new(
+            stretched.row(0).length(),
+            stretched.row(1).length(),
+            stretched.row(2).length(),
+        );
+        Ellipsoid {
+            centre,
+            g,
+            scale: 1.0 / (axes[0] * axes[1] * axes[2]),
+            half,
+            round: false,
+        }
+    }
+}
+
+/// Eigenvalues (descending) and unit eigenvectors of the symmetric 3×3 matrix given as xx,
+/// yy, zz, xy, xz, yz, by cyclic Jacobi rotations in f64: robust for repeated and zero
+/// eigenvalues, and a fixed sequence of operations, so deterministic.
+pub fn jacobi_eigen(c: [f64; 6]) -> ([f64; 3], [Vec3; 3]) {
+    let mut a = [[c[0], c[3], c[4]], [c[3], c[1], c[5]], [c[4], c[5], c[2]]];
+    let mut v = [[1.0f64, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let scale = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    for _sweep in 0..16 {
+        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
+        if off <= 1e-15 * scale || off == 0.0 {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            // The rotation that zeroes a[p][q] (Golub & Van Loan's symmetric Schur step).
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let cs = 1.0 / (t * t + 1.0).sqrt();
+            let sn = t * cs;
+            // A ← Jᵀ A J: columns p and q, then rows p and q.
+            for row in &mut a {
+                let (akp, akq) = (row[p], row[q]);
+                row[p] = cs * akp - sn * akq;
+                row[q] = sn * akp + cs * akq;
+            }
+            let (rp, rq) = (a[p], a[q]);
+            for k in 0..3 {
+                a[p][k] = cs * rp[k] - sn * rq[k];
+                a[q][k] = sn * rp[k] + cs * rq[k];
+            }
+            for row in &mut v {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = cs * vp - sn * vq;
+                row[q] = sn * vp + cs * vq;
+            }
+        }
+    }
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let values = order.map(|i| a[i][i]);
+    let vectors = order.map(|i| Vec3::new(v[0][i] as f32, v[1][i] as f32, v[2][i] as f32));
+    (values, vectors)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mul(c: [f64; 6], x: Vec3) -> [f64; 3] {
+        let x = x.as_dvec3();
+        [
+            c[0] * x.x + c[3] * x.y + c[4] * x.z,
+            c[3] * x.x + c[1] * x.y + c[5] * x.z,
+            c[4] * x.x + c[5] * x.y + c[2] * x.z,
+        ]
+    }
+
+    /// A v = λ v for each pair, on matrices with distinct, repeated and zero eigenvalues.
+    #[test]
+    fn jacobi_finds_eigenpairs() {
+        let cases = [
+            [4.0, 3.0, 2.0, 0.5, -0.25, 0.125],
+            [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+            [2.0, 2.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+            [1e-6, 3e-6, 2e-6, 1e-6, 0.0, -5e-7],
+        ];
+        for c in cases {
+            let (values, vectors) = jacobi_eigen(c);
+            assert!(
+                values[0] >= values[1] && values[1] >= values[2],
+                "{values:?}"
+            );
+            let size = values[0].abs().max(1e-30);
+            for (l, v) in values.iter().zip(vectors) {
+                assert!(
+                    (v.length() - 1.0).abs() < 1e-5,
+                    "{c:?}: |v| = {}",
+                    v.length()
+                );
+                let av = mul(c, v);
+                let lv = v.as_dvec3() * *l;
+                for k in 0..3 {
+                    assert!(
+                        (av[k] - lv[k]).abs() < 1e-5 * size,
+                        "{c:?}: {av:?} vs {lv:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A particle on a flat layer's top gets a kernel flattened along the vertical, and one
+    /// deep inside keeps a round one; a lone particle gets the sparse scale.
+    #[test]
+    fn kernels_flatten_at_a_flat_top() {
+        let s = 0.02;
+        let mut positions = Vec::new();
+        for z in 0..12 {
+            for y in -8..=8 {
+                for x in -8..=8 {
+                    positions.push(Vec3::new(x as f32, y as f32, z as f32) * s);
+                }
+            }
+        }
+        let lone = positions.len();
+        positions.push(Vec3::new(1.0, 1.0, 1.0));
+        let h = 2.0 * s;
+        let smoothed = AnisotropyParams {
+            centre_smoothing: 0.9,
+            ..AnisotropyParams::yu_turk()
+        };
+        let k = ellipsoids(&positions, h, s * s * s, &smoothed);
+        let top = positions
+            .iter()
+            .position(|p| *p == Vec3::new(0.0, 0.0, 11.0 * s));
+        let top = &k[top.expect("top particle")];
+        let up = top.g * Vec3::Z;
+        let side = top.g * Vec3::X;
+        assert!(up.z > 2.0 * side.x, "flattened: {up} vs {side}");
+        assert!(top.centre.z < 11.0 * s, "smoothed inward: {}", top.centre.z);
+        assert!((top.scale - 1.0).abs() < 1e-4, "volume kept: {}", top.scale);
+        let inner = positions
+            .iter()
+            .position(|p| *p == Vec3::new(0.0, 0.0, 6.0 * s));
+        let inner = &k[inner.expect("inner particle")];
+        let d = (inner.g * h - Mat3::IDENTITY).to_cols_array();
+        assert!(d.iter().all(|e| e.abs() < 0.05), "round inside: {d:?}");
+        assert!((k[lone].scale - 8.0).abs() < 1e-4);
+    }
+}
