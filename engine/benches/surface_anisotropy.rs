@@ -107,8 +107,8 @@ fn main() -> Result<(), Failure> {
     Ok(())
 }
 
-/// The kernels compared: the isotropic reference, the default anisotropic one, and the
-/// anisotropic one with its knobs changed one at a time.
+/// The kernels compared: the isotropic reference, the default anisotropic one, with the
+/// paper's centre smoothing (λ = 0.9), and at the paper's radius (r = 2h, N_ε = 25).
 fn variants(spacing: f32) -> Vec<(String, SurfaceParams)> {
     let defaults = SurfaceParams::for_spacing(spacing);
     let SurfaceKernel::Anisotropic(yu_turk) = defaults.kernel else {
@@ -140,9 +140,9 @@ fn variants(spacing: f32) -> Vec<(String, SurfaceParams)> {
             },
         )),
         Some(with("anisotropic (default)", yu_turk)),
+        knobs(yu_turk, 1.5, 0.9, 12).map(|(n, a)| with(&n, a)),
+        knobs(yu_turk, 2.0, 0.0, 25).map(|(n, a)| with(&n, a)),
         knobs(yu_turk, 2.0, 0.9, 25).map(|(n, a)| with(&n, a)),
-        knobs(yu_turk, 1.5, 0.0, 12).map(|(n, a)| with(&n, a)),
-        knobs(yu_turk, 1.0, 0.0, 6).map(|(n, a)| with(&n, a)),
     ]
     .into_iter()
     .flatten()

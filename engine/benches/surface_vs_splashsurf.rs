@@ -5,8 +5,9 @@
 //! `benches/support/dam_break.rs` (simulated frame 30, and the lattice stand-in), writes the
 //! particles as binary f32 `.xyz`, then times ours (field, marching cubes, normals, glb
 //! encoding, file write) and splashsurf 0.14.1 with the same cube size (`-r` = spacing / 2,
-//! `-c=1.0`, `-l=2.0`, `-t=0.6`, output written to PLY), all in this one process.
-//! Prints the median wall time and the triangle count of each.
+//! `-c=1.0`, `-l=2.0`, `-t=0.6`, output written to PLY), all in this one process, each
+//! round running every contestant once (ours isotropic and anisotropic). Prints the median
+//! wall time and the triangle count of each.
 
 #[path = "support/dam_break.rs"]
 mod dam_break;
@@ -16,7 +17,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use toonwater_engine::export::encode_glb;
-use toonwater_engine::surface::{SurfaceParams, extract};
+use toonwater_engine::surface::{SurfaceKernel, SurfaceParams, extract};
 
 type Failure = Box<dyn std::error::Error>;
 
@@ -63,40 +64,49 @@ fn compare(
         spacing / 2.0
     );
     let defaults = SurfaceParams::for_spacing(spacing);
-    for smoothing in [0, defaults.smoothing_iterations] {
-        let params = SurfaceParams {
-            smoothing_iterations: smoothing,
-            ..defaults.clone()
-        };
-        let out = dir.join("ours.glb");
-        let (time, triangles) = median_of(runs, || ours_once(positions, &params, &out))?;
-        println!("  toonwater (smoothing {smoothing}): median {time:.3} s, {triangles} triangles");
+    let ours = |kernel: SurfaceKernel, smoothing: u32| SurfaceParams {
+        kernel,
+        smoothing_iterations: smoothing,
+        ..defaults.clone()
+    };
+    let smoothing = defaults.smoothing_iterations;
+    let ours = [
+        ("isotropic, smoothing 0", ours(SurfaceKernel::Isotropic, 0)),
+        (
+            "isotropic, smoothing 2",
+            ours(SurfaceKernel::Isotropic, smoothing),
+        ),
+        ("anisotropic, smoothing 2", ours(defaults.kernel, smoothing)),
+    ];
+    // One round times every contestant once, so all of them see the machine alike.
+    let (mut times, mut triangles) = (vec![Vec::new(); ours.len() + 2], vec![0; ours.len() + 2]);
+    for _ in 0..runs.max(1) {
+        for (k, (_, params)) in ours.iter().enumerate() {
+            let start = Instant::now();
+            triangles[k] = ours_once(positions, params, &dir.join("ours.glb"))?;
+            times[k].push(start.elapsed().as_secs_f64());
+        }
+        for (k, normals) in ["off", "on"].into_iter().enumerate() {
+            let out = dir.join("splashsurf.ply");
+            let start = Instant::now();
+            triangles[ours.len() + k] = splashsurf_once(splashsurf, &xyz, spacing, &out, normals)?;
+            times[ours.len() + k].push(start.elapsed().as_secs_f64());
+        }
     }
-    for normals in ["off", "on"] {
-        let out = dir.join("splashsurf.ply");
-        let once = || splashsurf_once(splashsurf, &xyz, spacing, &out, normals);
-        let (time, triangles) = median_of(runs, once)?;
+    let names = ours
+        .iter()
+        .map(|(name, _)| format!("toonwater ({name})"))
+        .chain(["off", "on"].map(|n| format!("splashsurf 0.14.1 (normals {n})")));
+    for (k, name) in names.enumerate() {
+        let mut t = times[k].clone();
+        t.sort_by(f64::total_cmp);
         println!(
-            "  splashsurf 0.14.1 (normals {normals}): median {time:.3} s, {triangles} triangles"
+            "  {name}: median {:.3} s, {} triangles",
+            t[t.len() / 2],
+            triangles[k]
         );
     }
     Ok(())
-}
-
-/// Runs `f` `runs` times; the median time and the last result.
-fn median_of(
-    runs: usize,
-    mut f: impl FnMut() -> Result<usize, Failure>,
-) -> Result<(f64, usize), Failure> {
-    let mut times = Vec::new();
-    let mut result = 0;
-    for _ in 0..runs.max(1) {
-        let start = Instant::now();
-        result = f()?;
-        times.push(start.elapsed().as_secs_f64());
-    }
-    times.sort_by(f64::total_cmp);
-    Ok((times[times.len() / 2], result))
 }
 
 fn ours_once(

@@ -34,8 +34,9 @@ const CELLS: i32 = 5;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnisotropyParams {
     /// Radius r of the neighbourhood whose covariance shapes a kernel, in kernel radii, in
-    /// [1, 3]. Default 2 (4 spacings at the default kernel radius, ≈ 270 neighbours in bulk
-    /// water); the covariance pass costs ∝ r³.
+    /// [1, 3]. Default 1.5 (3 spacings at the default kernel radius, ≈ 110 neighbours in bulk
+    /// water): the covariance pass costs ∝ r³, and the paper's 2 flattens a resting tank's
+    /// top only a little more (docs/benchmarks.md).
     pub neighbour_scale: f32,
     /// Laplacian smoothing λ of the kernel centres toward their neighbours' weighted mean,
     /// dimensionless in [0, 1]; 0 keeps the particles' own positions. Default 0: the paper's
@@ -52,21 +53,23 @@ pub struct AnisotropyParams {
     /// Default 0.5: a lone droplet meshes as a sphere of about half a spacing.
     pub sparse_scale: f32,
     /// N_ε: a particle with this many neighbours or fewer (itself included) is sparse.
-    /// Default 25 at the default radius (a tenth of bulk water's count).
+    /// Default 12 at the default radius (the paper's 25 at r = 2h scaled by r³: a tenth of
+    /// bulk water's count, a quarter of a flat surface's).
     pub min_neighbours: u32,
 }
 
 impl AnisotropyParams {
-    /// Yu & Turk's settings (k_r = 4, k_n = 0.5, N_ε = 25, r = 2h), without the centre
-    /// smoothing (see [`AnisotropyParams::centre_smoothing`]).
+    /// Yu & Turk's settings (k_r = 4, k_n = 0.5), with r = 1.5h and N_ε = 12 for cost and
+    /// without the centre smoothing (see [`AnisotropyParams::neighbour_scale`] and
+    /// [`AnisotropyParams::centre_smoothing`]).
     pub fn yu_turk() -> Self {
         Self {
-            neighbour_scale: 2.0,
+            neighbour_scale: 1.5,
             centre_smoothing: 0.0,
             max_stretch: 4.0,
             stretch_scale: 1.0,
             sparse_scale: 0.5,
-            min_neighbours: 25,
+            min_neighbours: 12,
         }
     }
 
@@ -150,11 +153,7 @@ pub fn ellipsoids(positions: &[Vec3], h: f32, volume: f32, p: &AnisotropyParams)
         })
         .collect();
     let bins = CellBins::new(&cells);
-    let near: Vec<Vec3> = bins
-        .particles
-        .iter()
-        .map(|&i| positions[i as usize])
-        .collect();
+    let near = Binned::of(&bins, positions);
     let per_cell: Vec<Vec<(u32, Ellipsoid)>> = (0..bins.keys.len())
         .into_par_iter()
         .map(|k| {
@@ -166,7 +165,7 @@ pub fn ellipsoids(positions: &[Vec3], h: f32, volume: f32, p: &AnisotropyParams)
                     if deep {
                         return (i, Ellipsoid::round(x, h));
                     }
-                    let hood = Neighbourhood::of(x, runs.iter().flat_map(|r| &near[r.clone()]), r);
+                    let hood = Neighbourhood::of(x, &near, &runs, r);
                     (i, hood.kernel(x, h, p))
                 })
                 .collect()
@@ -177,6 +176,28 @@ pub fn ellipsoids(positions: &[Vec3], h: f32, volume: f32, p: &AnisotropyParams)
         out[i as usize] = e;
     }
     out
+}
+
+/// Lanes of one step of the neighbour sums (one SSE vector).
+const LANES: usize = 4;
+
+/// The binned particles' positions, by coordinate, so a run of candidates is three
+/// contiguous slices.
+struct Binned {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+}
+
+impl Binned {
+    fn of(bins: &CellBins, positions: &[Vec3]) -> Self {
+        let at = |i: &u32| positions[*i as usize];
+        Self {
+            x: bins.particles.iter().map(|i| at(i).x).collect(),
+            y: bins.particles.iter().map(|i| at(i).y).collect(),
+            z: bins.particles.iter().map(|i| at(i).z).collect(),
+        }
+    }
 }
 
 /// The runs of `bins.particles` in the 5 × 5 × 5 cells around `c` (one per row of x
@@ -213,30 +234,42 @@ struct Neighbourhood {
 }
 
 impl Neighbourhood {
-    fn of<'a>(x: Vec3, candidates: impl Iterator<Item = &'a Vec3>, r: f32) -> Self {
+    fn of(x: Vec3, near: &Binned, runs: &[Range<usize>], r: f32) -> Self {
         let (r2, inv_r) = (r * r, 1.0 / r);
-        let (mut count, mut sw) = (0u32, 0.0f32);
-        let mut m1 = Vec3::ZERO;
-        let mut m2 = [0.0f32; 6];
-        // Branch-free: a candidate past r gets weight +0.0, which changes no sum (most
-        // candidates are past r, and a branch on it mispredicts).
-        for q in candidates {
-            let d = *q - x;
-            let d2 = d.length_squared();
-            let t = d2.sqrt() * inv_r;
-            let inside = d2 < r2;
-            let w = if inside { 1.0 - t * t * t } else { 0.0 };
-            count += u32::from(inside);
-            sw += w;
-            m1 += w * d;
-            let wd = w * d;
-            m2[0] += wd.x * d.x;
-            m2[1] += wd.y * d.y;
-            m2[2] += wd.z * d.z;
-            m2[3] += wd.x * d.y;
-            m2[4] += wd.x * d.z;
-            m2[5] += wd.y * d.z;
+        // Lane sums of count, Σw, Σw d (3) and Σw d dᵀ (6), LANES candidates at a time.
+        let mut acc = [[0.0f32; LANES]; 11];
+        // A candidate beyond r on every axis: the padding of a run's last chunk.
+        let far = x + 2.0 * r;
+        for run in runs {
+            let (xs, ys, zs) = (
+                &near.x[run.clone()],
+                &near.y[run.clone()],
+                &near.z[run.clone()],
+            );
+            let (mut cx, mut cy, mut cz) = (
+                xs.chunks_exact(LANES),
+                ys.chunks_exact(LANES),
+                zs.chunks_exact(LANES),
+            );
+            for ((qx, qy), qz) in (&mut cx).zip(&mut cy).zip(&mut cz) {
+                let lane = |q: &[f32]| -> [f32; LANES] { std::array::from_fn(|i| q[i]) };
+                add_lanes(&mut acc, x, [lane(qx), lane(qy), lane(qz)], r2, inv_r);
+            }
+            let pad = |q: &[f32], f: f32| -> [f32; LANES] {
+                std::array::from_fn(|i| q.get(i).copied().unwrap_or(f))
+            };
+            let rest = [
+                pad(cx.remainder(), far.x),
+                pad(cy.remainder(), far.y),
+                pad(cz.remainder(), far.z),
+            ];
+            add_lanes(&mut acc, x, rest, r2, inv_r);
         }
+        let sum = acc.map(|lanes| lanes.iter().map(|&v| f64::from(v)).sum::<f64>());
+        let count = sum[0] as u32;
+        let sw = sum[1] as f32;
+        let m1 = Vec3::new(sum[2] as f32, sum[3] as f32, sum[4] as f32);
+        let m2 = [sum[5], sum[6], sum[7], sum[8], sum[9], sum[10]].map(|v| v as f32);
         let inv = 1.0 / f64::from(sw);
         let mean = m1 / sw;
         let mu = mean.as_dvec3();
@@ -283,6 +316,32 @@ impl Neighbourhood {
             half,
             round: false,
         }
+    }
+}
+
+/// Adds LANES candidates (`q` = their x, y and z) to the lane sums of [`Neighbourhood::of`].
+/// Branch-free: a candidate past r weighs +0.0, which changes no sum (most candidates are
+/// past r, and a branch on it mispredicts).
+#[inline(always)]
+fn add_lanes(acc: &mut [[f32; LANES]; 11], x: Vec3, q: [[f32; LANES]; 3], r2: f32, inv_r: f32) {
+    for i in 0..LANES {
+        let (dx, dy, dz) = (q[0][i] - x.x, q[1][i] - x.y, q[2][i] - x.z);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        let t = d2.sqrt() * inv_r;
+        let inside = d2 < r2;
+        let w = if inside { 1.0 - t * t * t } else { 0.0 };
+        acc[0][i] += if inside { 1.0 } else { 0.0 };
+        acc[1][i] += w;
+        let (wx, wy, wz) = (w * dx, w * dy, w * dz);
+        acc[2][i] += wx;
+        acc[3][i] += wy;
+        acc[4][i] += wz;
+        acc[5][i] += wx * dx;
+        acc[6][i] += wy * dy;
+        acc[7][i] += wz * dz;
+        acc[8][i] += wx * dy;
+        acc[9][i] += wx * dz;
+        acc[10][i] += wy * dz;
     }
 }
 
