@@ -18,14 +18,15 @@ fn simd_sums_give_the_scalar_kick_s_bits() {
         sim.step_frame().expect("frame");
     }
     let gravity = Vec3::from_array(scene.gravity);
-    let p = sim.particles();
     let mut kicks = Vec::new();
     for simd in [false, true] {
-        let mut solver = Muller2003::new(sim.fluid(), gravity);
+        // The kick adds the walls' share to the density: each side gets its own copy.
+        let mut p = sim.particles().clone();
+        let mut solver = Muller2003::new(&scene, sim.fluid(), gravity);
         solver.params.simd = simd;
         let mut kicked = vec![Vec3::ZERO; p.len()];
         let kick = solver.kick(
-            p,
+            &mut p,
             sim.neighbours(),
             0.001,
             &mut kicked,
