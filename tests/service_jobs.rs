@@ -392,3 +392,66 @@ async fn progress_streams_over_a_websocket_until_the_job_ends() {
     assert_eq!(res.status(), 404);
     srv.stop().await;
 }
+
+/// Issue 13, "uncancellable compute": a job was cancelled only between frames, so deleting
+/// one inside a long frame left its compute slot busy for the rest of that frame. Now the
+/// frame stops between substeps: with one compute slot, a session step right after the
+/// DELETE gets the slot well within its request timeout, and the job can be resumed
+/// (not "still stopping").
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn uncancellable_compute_deleting_a_running_job_stops_its_frame() {
+    let srv = TestServer::start("job-cancel-mid-frame", |l| {
+        l.compute_slots = 1;
+        l.request_timeout_s = 5;
+    })
+    .await;
+    // One frame of tens of thousands of substeps: far longer than the step's timeout.
+    let mut slow = small_scene();
+    slow["fluid"]["stiffness"] = json!(450_000);
+    slow["solver"]["cfl"] = json!(0.01);
+    slow["solver"]["max_substeps"] = json!(100_000);
+    let res = srv
+        .post_json("/v1/jobs", json!({ "scene": slow, "frames": 1 }))
+        .await;
+    assert_eq!(res.status(), 202, "{}", res.text().await.unwrap());
+    let job: Value = res.json().await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    wait_for(&srv, &id, |r| r["state"] == "running").await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+
+    let res = srv.delete(&format!("/v1/jobs/{id}")).await;
+    assert_eq!(res.status(), 200);
+    let r: Value = res.json().await.unwrap();
+    assert_eq!(r["state"], "cancelled");
+
+    let quick = srv.create(json!({ "scene": small_scene() })).await;
+    let res = srv
+        .post_json(
+            &format!("/v1/sessions/{quick}/step"),
+            json!({ "frames": 1 }),
+        )
+        .await;
+    assert_eq!(
+        res.status(),
+        200,
+        "the job gave its slot back: {}",
+        res.text().await.unwrap()
+    );
+    // The job's run ends with its frame: it resumes instead of answering "still
+    // stopping" (its record is saved just after the slot is free).
+    let mut status = 0;
+    for _ in 0..50 {
+        let res = srv
+            .post_json(&format!("/v1/jobs/{id}/resume"), json!({}))
+            .await;
+        status = res.status().as_u16();
+        if status != 409 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert_eq!(status, 202);
+    let res = srv.delete(&format!("/v1/jobs/{id}")).await;
+    assert_eq!(res.status(), 200);
+    srv.stop().await;
+}

@@ -27,6 +27,7 @@ use super::config::{Limit, ServerLimits};
 use super::durable;
 use super::error::ApiError;
 use super::ids;
+use super::job_frames::JobFrames;
 use super::outputs::MeshQuery;
 use super::owner::{ANONYMOUS, Owner};
 use super::quota::{Quotas, exceeded};
@@ -650,7 +651,18 @@ impl Jobs {
         Ok(job)
     }
 
-    /// Cancels an active job (it stops after its current frame; the cancel is on disk
+    /// Tells an active job to stop now, before [`Jobs::remove`] writes its record: the
+    /// frame in flight stops between two substeps and frees its compute slot, which the
+    /// removal may be waiting for. No I/O; a job it cannot see is left alone.
+    pub fn stop_early(&self, id: &str, owner: &Owner) {
+        if let Ok(job) = self.get(id, owner)
+            && job.record().state.active()
+        {
+            job.cancel.store(true, Ordering::Relaxed);
+        }
+    }
+
+    /// Cancels an active job (it stops within a substep; the cancel is on disk
     /// before this returns) or removes a finished one with its files, for good. Returns
     /// whether it was cancelled (true) or removed (false).
     pub fn remove(&self, id: &str, owner: &Owner) -> Result<bool, ApiError> {
@@ -890,6 +902,7 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
         })
         .await?;
     let want = configure(&mut pipeline, &spec, state.config.limits.max_image_pixels)?;
+    let mut frames = JobFrames::new(pipeline);
     // Frames up to here were written before an interruption: simulate them again (the
     // simulation is deterministic) without writing.
     let written = job.record().frames_done;
@@ -907,17 +920,22 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             }
         }
         let dir = job.dir.clone();
-        // The pipeline (simulation and render buffers) moves to the compute thread and
-        // back each frame, so its buffers serve every frame of the job.
-        let (next, (files, size)) = state
+        let (this, shutdown) = (job.clone(), state.shutdown.clone());
+        // The simulation and render buffers move to the compute thread and back each
+        // frame, so its buffers serve every frame of the job. A cancel or a shutdown
+        // stops the frame between two substeps.
+        let (next, done) = state
             .compute
             .run_as(Priority::Background, move || {
-                pipeline.advance()?;
+                let stop = || this.cancel.load(Ordering::Relaxed) || *shutdown.borrow();
+                if frames.advance_or_stop(&stop)?.is_none() {
+                    return Ok((frames, None));
+                }
                 let mut files = Vec::new();
                 if !write {
-                    return Ok((pipeline, (files, 0)));
+                    return Ok((frames, Some((files, 0))));
                 }
-                let drawn = pipeline.draw(want).map_err(from_pipeline)?;
+                let drawn = frames.draw(want).map_err(from_pipeline)?;
                 let mut size = 0;
                 for (bytes, ext) in [(drawn.glb, "glb"), (drawn.png, "png")] {
                     if let Some(bytes) = bytes {
@@ -927,10 +945,13 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
                         size += bytes.len() as u64;
                     }
                 }
-                Ok((pipeline, (files, size)))
+                Ok((frames, Some((files, size))))
             })
             .await?;
-        pipeline = next;
+        frames = next;
+        let Some((files, size)) = done else {
+            return Ok(false);
+        };
         if !files.is_empty() {
             state.metrics.job_frames.inc();
         }
@@ -947,7 +968,7 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
             }
         })?;
     }
-    write_probes(state, job, pipeline).await?;
+    write_probes(state, job, frames).await?;
     let (dir, files) = (job.dir.clone(), job.record().files);
     let size = state
         .compute
@@ -970,16 +991,12 @@ async fn run_frames(state: &AppState, job: &Arc<Job>) -> Result<bool, ApiError> 
 
 /// Writes `probes.csv` (every probe sample of the run; a resumed job re-simulated the
 /// frames before its interruption, so none is missing) when the scene has probes.
-async fn write_probes(
-    state: &AppState,
-    job: &Arc<Job>,
-    pipeline: FramePipeline,
-) -> Result<(), ApiError> {
+async fn write_probes(state: &AppState, job: &Arc<Job>, frames: JobFrames) -> Result<(), ApiError> {
     let dir = job.dir.clone();
     let size = state
         .compute
         .run_as(Priority::Background, move || {
-            let Some(series) = pipeline.simulation().probes() else {
+            let Some(series) = frames.simulation().probes() else {
                 return Ok(None);
             };
             let csv = series.to_csv();

@@ -2,6 +2,8 @@
 //! `max_connections`, each with a header-read timeout that also closes idle keep-alive
 //! and slow-loris connections. Past the cap a connection gets a 503 with `Retry-After` and
 //! is closed at once, so file descriptors go back to the server as fast as they come.
+//! hyper's own answers to unparseable requests get the error shape from
+//! [`ShapedParseErrors`].
 
 use std::future::Future;
 use std::pin::pin;
@@ -19,6 +21,7 @@ use tokio::sync::{Semaphore, watch};
 use tower::ServiceExt;
 
 use super::config::ServerLimits;
+use super::parse_errors::{MAX_HEAD_BYTES, ShapedParseErrors};
 
 /// What a connection past the cap reads before it is closed.
 const REFUSAL: &[u8] = b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\n\
@@ -69,9 +72,10 @@ pub async fn serve(
             let mut builder = hyper::server::conn::http1::Builder::new();
             builder
                 .timer(TokioTimer::new())
-                .header_read_timeout(header_timeout);
+                .header_read_timeout(header_timeout)
+                .max_header_size(MAX_HEAD_BYTES);
             let conn = builder
-                .serve_connection(TokioIo::new(tcp), svc)
+                .serve_connection(TokioIo::new(ShapedParseErrors::new(tcp)), svc)
                 .with_upgrades();
             let mut conn = pin!(conn);
             tokio::select! {

@@ -10,10 +10,12 @@
 //! - `sessions`: the session store; `cache`: snapshots and the server-wide output cache;
 //!   `outputs`: particles and meshes; `render`: frames.
 //! - `compute`: the bounded pool all CPU work runs on; `listen`: the accept loop, with
-//!   the connection cap and header timeouts.
+//!   the connection cap and header timeouts; `parse_errors`: the request head's limits,
+//!   and the error shape on what hyper refuses itself.
 //! - `routes`: the route table and the handlers; `stream`: the WebSocket stream;
 //!   `ws_guard`: what a stream's client may send.
-//! - `jobs`: render jobs in the data directory; `durable`: fsynced atomic writes;
+//! - `jobs`: render jobs in the data directory (`job_frames`: a job's frames, which stop
+//!   between substeps); `durable`: fsynced atomic writes;
 //!   `retention`: how long finished jobs stay; `metrics`: `/metrics`; `expiry`: idle
 //!   sessions;
 //!   `shutdown`: SIGINT/SIGTERM.
@@ -35,12 +37,14 @@ pub mod expiry;
 pub mod extract;
 pub mod host;
 pub mod ids;
+pub mod job_frames;
 pub mod job_progress;
 pub mod jobs;
 pub mod listen;
 pub mod metrics;
 pub mod outputs;
 pub mod owner;
+mod parse_errors;
 pub mod quota;
 pub mod render;
 pub mod request_id;
@@ -249,6 +253,8 @@ pub fn app(state: AppState) -> Router {
             auth::middleware,
         ))
         .layer(axum::middleware::from_fn_with_state(state.clone(), count))
+        // Before authentication: an over-long URI is refused whoever sends it.
+        .layer(axum::middleware::from_fn(parse_errors::uri_limit))
         // Outside authentication: preflights carry no token.
         .layer(tower::util::option_layer(cors))
         // One INFO line per request: its method, path, status and latency.

@@ -154,6 +154,9 @@ pub async fn remove(
             None => StatusCode::NO_CONTENT.into_response(),
         });
     }
+    // The record is written on the compute pool; a frame of this job may hold its last
+    // slot, so the job is told to stop first.
+    state.jobs.stop_early(&id, &owner);
     let jobs = state.jobs.clone();
     let (id2, owner2) = (id.clone(), owner.clone());
     let cancelled = state
