@@ -825,10 +825,10 @@ components:
         application/json:
           schema: { $ref: "#/components/schemas/Error" }
     TooMany:
-      description: A server-wide limit is reached (`limit_exceeded`, e.g. `max_sessions`, `max_total_particles`, `max_active_jobs`, `max_streams`), or the owner's quota (`owner_max_sessions`, `owner_max_particles`, `owner_max_active_jobs`, `owner_max_stored_bytes`) or rate (`owner_rate`, with `Retry-After`).
+      description: A server-wide limit is reached (`limit_exceeded`, e.g. `max_sessions`, `max_total_particles`, `max_active_jobs`, `max_streams`), or the owner's quota (`owner_max_sessions`, `owner_max_particles`, `owner_max_active_jobs`, `owner_max_stored_bytes`) or rates (`owner_rate` in requests, `owner_cpu_rate` in compute seconds, with `Retry-After`).
       headers:
         Retry-After:
-          description: Seconds until the owner's rate allows a request again (`owner_rate` only).
+          description: Seconds until the owner's rate allows a request again (`owner_rate` and `owner_cpu_rate` only).
           schema: { type: integer, minimum: 1 }
       content:
         application/json:

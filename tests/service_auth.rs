@@ -588,6 +588,55 @@ async fn a_compute_flood_from_one_owner_gets_429_with_retry_after() {
     srv.stop().await;
 }
 
+/// Issue 13, "a CPU rate limit (token bucket)": a few expensive requests are not a flood
+/// of requests, so the request-count bucket lets them all in; the compute-seconds bucket
+/// is charged with what each one computed and answers 429 `owner_cpu_rate` with
+/// `Retry-After` once it is spent, for that owner only.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cpu_rate_one_owner_past_its_compute_seconds_gets_429_with_retry_after() {
+    use reqwest::Method;
+    let srv = with_tokens("cpu-rate", |c| {
+        // A millisecond of compute, refilled at 10 ms per second: the first request that
+        // computes spends it.
+        c.quotas.owner_cpu_rate = 0.01;
+        c.quotas.owner_cpu_burst = 0.001;
+    })
+    .await;
+    let id = create_as(&srv, ALICE).await;
+    let path = format!("/v1/sessions/{id}/step");
+    let mut refused = None;
+    for _ in 0..3 {
+        let res = call(&srv, Method::POST, &path, Some(ALICE), None).await;
+        if res.status() == 429 {
+            refused = Some(res);
+            break;
+        }
+        assert_eq!(res.status(), 200);
+    }
+    let res = refused.expect("a step past the compute seconds is refused");
+    let wait: u64 = res.headers()["retry-after"]
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(wait >= 1, "{wait}");
+    let (_, _, limit) = error_of(res, 429).await;
+    assert_eq!(limit.as_deref(), Some("owner_cpu_rate"));
+    // Reads that do not compute still answer; bob's bucket is his own.
+    let res = call(
+        &srv,
+        Method::GET,
+        &format!("/v1/sessions/{id}"),
+        Some(ALICE),
+        None,
+    )
+    .await;
+    assert_eq!(res.status(), 200);
+    let bob = create_as(&srv, BOB).await;
+    assert_ne!(bob, id);
+    srv.stop().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_browser_stream_carries_its_token_as_a_subprotocol() {
     use tokio_tungstenite::tungstenite::client::IntoClientRequest;

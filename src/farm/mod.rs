@@ -9,7 +9,8 @@
 //! - `worker`: the worker loop (`toonwater worker`).
 //! - `jobs`: the API node's side: submission with idempotency keys, status with per-task
 //!   state, cancel, downloads from the store; `workers`: `GET /v1/workers`.
-//! - `store`: the object store (`file://` or `s3://`).
+//! - `store`: the object store (`file://` or `s3://`); `tokens`: bearer tokens in the
+//!   database (`serve --database-tokens`, `toonwater token --database-url`).
 //!
 //! The simulation is deterministic to the byte, so any worker can redo any task and write
 //! the same bytes: outputs are written create-if-absent and a lost lease only costs time.
@@ -22,6 +23,7 @@ pub mod schema;
 pub mod sessions;
 pub mod state;
 pub mod store;
+pub mod tokens;
 pub mod worker;
 pub mod workers;
 

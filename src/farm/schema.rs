@@ -2,12 +2,16 @@
 //!
 //! PostgreSQL is the system of record and the queue: `jobs`, their `tasks` (claimed with
 //! `FOR UPDATE SKIP LOCKED` under a lease), every `attempts` row (which worker ran what,
-//! how it ended), the `workers` and their heartbeats, and checkpointed `sessions`.
+//! how it ended), the `workers` and their heartbeats, checkpointed `sessions`, and the
+//! bearer `tokens` of `serve --database-tokens` (their SHA-256 only).
+//!
+//! Versions: 1 had no `tokens`; 2 added it. A version-1 database is upgraded in place (the
+//! table is created, nothing else changes); a binary refuses a database newer than it.
 
 use sqlx::PgPool;
 
 /// The schema version this binary writes; a database at another version is refused.
-pub const SCHEMA_VERSION: i32 = 1;
+pub const SCHEMA_VERSION: i32 = 2;
 
 /// An arbitrary constant: the advisory lock that serialises schema creation between nodes
 /// starting at once.
@@ -73,6 +77,13 @@ CREATE TABLE IF NOT EXISTS workers (
     busy_s       double precision NOT NULL DEFAULT 0,
     stopped      boolean NOT NULL DEFAULT false
 );
+CREATE TABLE IF NOT EXISTS tokens (
+    digest      text PRIMARY KEY,
+    owner       text NOT NULL,
+    role        text NOT NULL CHECK (role IN ('user', 'admin')),
+    created_at  timestamptz NOT NULL DEFAULT now(),
+    revoked_at  timestamptz
+);
 CREATE TABLE IF NOT EXISTS sessions (
     id          text PRIMARY KEY,
     owner       text NOT NULL,
@@ -102,6 +113,13 @@ pub async fn migrate(pool: &PgPool) -> Result<(), sqlx::Error> {
                 .await?;
         }
         Some(v) if v == SCHEMA_VERSION => {}
+        // The DDL above has just added what version 1 lacked.
+        Some(1) => {
+            sqlx::query("UPDATE toonwater_schema SET version = $1")
+                .bind(SCHEMA_VERSION)
+                .execute(&mut *tx)
+                .await?;
+        }
         Some(v) => {
             return Err(sqlx::Error::Protocol(format!(
                 "the database's toonwater schema is version {v}; this binary uses version \

@@ -4,8 +4,10 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 
-use super::auth::TokenStore;
+use super::auth::{TokenStore, Tokens};
+use super::cpu_rate::CpuLimiter;
 use super::host::HostPolicy;
 use super::quota::{Quotas, RateLimiter};
 
@@ -17,6 +19,11 @@ pub struct AccessConfig {
     /// local operator.
     #[arg(long, env = "TOONWATER_TOKENS")]
     pub tokens: Option<PathBuf>,
+    /// Take the tokens from the database of the distributed mode (`--database-url`)
+    /// instead of a file: `toonwater token NAME --database-url URL` adds one, `--list`
+    /// and `--revoke` manage them; the server reads them again every few seconds.
+    #[arg(long, env = "TOONWATER_DATABASE_TOKENS", conflicts_with = "tokens")]
+    pub database_tokens: bool,
     /// Browser origin (`https://app.example.org`) allowed to call the API; repeat for more.
     /// Without one CORS is off and browsers allow only pages this server serves.
     #[arg(
@@ -37,24 +44,35 @@ pub struct AccessConfig {
 
 /// The access rules a running server applies.
 pub struct Access {
-    /// The accepted tokens; `None` on a tokenless loopback server.
-    pub tokens: Option<TokenStore>,
+    /// The accepted tokens; `None` on a tokenless loopback server. With
+    /// `--database-tokens` none until the server has read the database.
+    pub tokens: Option<Tokens>,
     /// The `Host` allow-list.
     pub hosts: HostPolicy,
     /// Per-owner compute rate limit.
     pub rate: RateLimiter,
+    /// Per-owner CPU rate limit, in compute seconds.
+    pub cpu: Arc<CpuLimiter>,
 }
 
 impl Access {
     /// The rules for a server listening on `addr`: reads the token file and refuses
     /// (with what to do) a server off loopback without tokens or allowed hosts.
     pub fn new(config: &AccessConfig, quotas: &Quotas, addr: SocketAddr) -> Result<Self, String> {
-        let tokens = config.tokens.as_deref().map(TokenStore::load).transpose()?;
+        if config.database_tokens && config.tokens.is_some() {
+            return Err("--tokens and --database-tokens: give one of them".into());
+        }
+        let tokens = match &config.tokens {
+            Some(path) => Some(Tokens::new(TokenStore::load(path)?)),
+            None if config.database_tokens => Some(Tokens::new(TokenStore::from_rows(Vec::new())?)),
+            None => None,
+        };
         let loopback = addr.ip().is_loopback();
         if !loopback && tokens.is_none() {
             return Err(format!(
                 "refusing to serve on {addr} without tokens: off loopback every request \
-                 needs a bearer token. Give --tokens FILE (or TOONWATER_TOKENS); \
+                 needs a bearer token. Give --tokens FILE (or TOONWATER_TOKENS), or \
+                 --database-tokens in the distributed mode; \
                  `toonwater token NAME` makes a token and its line. See docs/service.md, \
                  \"Security\". To serve this machine only, use --addr 127.0.0.1:PORT."
             ));
@@ -71,6 +89,7 @@ impl Access {
             tokens,
             hosts: HostPolicy::new(loopback, &config.allowed_hosts),
             rate: RateLimiter::new(quotas),
+            cpu: Arc::new(CpuLimiter::new(quotas)),
         })
     }
 }

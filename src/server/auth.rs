@@ -23,6 +23,7 @@ use sha2::{Digest, Sha256};
 use subtle::ConstantTimeEq;
 
 use super::AppState;
+use super::cpu_rate::CpuMeter;
 use super::error::ApiError;
 use super::owner::{ANONYMOUS, Owner, Role};
 
@@ -38,6 +39,44 @@ struct Entry {
 #[derive(Clone, Debug)]
 pub struct TokenStore {
     entries: Vec<Entry>,
+}
+
+/// The tokens a running server accepts: those of the token file, or those of the
+/// database (`--database-tokens`), replaced whenever they are read again.
+#[derive(Debug)]
+pub struct Tokens(std::sync::RwLock<TokenStore>);
+
+impl Tokens {
+    /// Accepts the tokens of `store`.
+    pub fn new(store: TokenStore) -> Self {
+        Tokens(std::sync::RwLock::new(store))
+    }
+
+    /// The owner of `token`, if it is accepted (see [`TokenStore::verify`]).
+    pub fn verify(&self, token: &str) -> Option<Owner> {
+        self.0
+            .read()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .verify(token)
+    }
+
+    /// Accepts the tokens of `store` from now on, and no others.
+    pub fn replace(&self, store: TokenStore) {
+        *self
+            .0
+            .write()
+            .unwrap_or_else(|poisoned| poisoned.into_inner()) = store;
+    }
+}
+
+/// Random bytes in a token: 32, 256 bits.
+const TOKEN_BYTES: usize = 32;
+
+/// A new random token: 64 hex digits (256 bits from the OS).
+pub fn make_token() -> Result<String, String> {
+    let mut bytes = [0u8; TOKEN_BYTES];
+    getrandom::fill(&mut bytes).map_err(|e| format!("no random bytes from the OS: {e}"))?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// The SHA-256 of a token, as the token file writes it (64 hex digits).
@@ -59,9 +98,10 @@ fn parse_hex(hex: &str) -> Option<[u8; 32]> {
     Some(out)
 }
 
-/// Whether `name` can be an owner: 1 to 64 of `A-Z a-z 0-9 . _ -`.
-fn valid_owner(name: &str) -> bool {
-    (1..=64).contains(&name.len())
+/// Whether `name` can be an owner: 1 to 64 of `A-Z a-z 0-9 . _ -`, not `anonymous`.
+pub fn valid_owner(name: &str) -> bool {
+    name != ANONYMOUS
+        && (1..=64).contains(&name.len())
         && name
             .bytes()
             .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'))
@@ -91,7 +131,7 @@ impl TokenStore {
                     fields.len()
                 )));
             };
-            if !valid_owner(owner) || owner == ANONYMOUS {
+            if !valid_owner(owner) {
                 return Err(at(format!(
                     "owner `{owner}`: use 1 to 64 of A-Z a-z 0-9 . _ -, not `{ANONYMOUS}`"
                 )));
@@ -123,6 +163,33 @@ impl TokenStore {
         }
         if entries.is_empty() {
             return Err("no tokens: the file lists none".into());
+        }
+        Ok(TokenStore { entries })
+    }
+
+    /// The tokens of `rows` (owner, role `user` or `admin`, hex SHA-256 digest), e.g. the
+    /// database's; none at all is allowed (then every token is refused). A row that is
+    /// not valid is refused naming its owner.
+    pub fn from_rows(
+        rows: impl IntoIterator<Item = (String, String, String)>,
+    ) -> Result<Self, String> {
+        let mut entries = Vec::new();
+        for (owner, role, digest) in rows {
+            let role = match role.as_str() {
+                "user" => Role::User,
+                "admin" => Role::Admin,
+                other => return Err(format!("token of `{owner}`: role `{other}`")),
+            };
+            let digest = parse_hex(&digest.to_ascii_lowercase())
+                .ok_or_else(|| format!("token of `{owner}`: digest is not 64 hex digits"))?;
+            if !valid_owner(&owner) {
+                return Err(format!("token of `{owner}`: not a valid owner name"));
+            }
+            entries.push(Entry {
+                owner: owner.into(),
+                role,
+                digest,
+            });
         }
         Ok(TokenStore { entries })
     }
@@ -220,7 +287,8 @@ fn ws_protocols(req: &Request) -> impl Iterator<Item = &str> {
 
 /// Middleware: checks the `Host` (except for `/healthz`), finds the request's [`Owner`] (401 without a valid token
 /// when the server has tokens), keeps `/metrics` to admins (403), and charges compute
-/// requests to the owner's rate limit (429 with `Retry-After`).
+/// requests to the owner's rate limits, in requests and in compute seconds (429 with
+/// `Retry-After`).
 pub async fn middleware(State(state): State<AppState>, mut req: Request, next: Next) -> Response {
     let path = req.uri().path().to_owned();
     // Liveness answers whatever the `Host`: probes use the machine's address.
@@ -246,15 +314,22 @@ pub async fn middleware(State(state): State<AppState>, mut req: Request, next: N
     if path == "/metrics" && !owner.is_admin() {
         return forbidden("`/metrics` needs an admin token");
     }
-    if owner.quotas_apply()
-        && computes(req.method(), &path)
-        && let Err(res) = state.access.rate.take(owner.name())
-    {
-        return res;
+    let metered = owner.quotas_apply() && computes(req.method(), &path);
+    if metered {
+        if let Err(res) = state.access.rate.take(owner.name()) {
+            return res;
+        }
+        if let Err(res) = state.access.cpu.admit(owner.name()) {
+            return res;
+        }
     }
     let answer_protocol = ws_protocols(&req).any(|p| p == WS_PROTOCOL);
+    let meter = metered.then(|| CpuMeter::new(state.access.cpu.clone(), owner.name()));
     req.extensions_mut().insert(owner);
-    let mut res = next.run(req).await;
+    let mut res = match meter {
+        Some(meter) => meter.scope(next.run(req)).await,
+        None => next.run(req).await,
+    };
     // A browser drops an upgrade that does not pick one of the protocols it offered.
     if answer_protocol && res.status() == StatusCode::SWITCHING_PROTOCOLS {
         res.headers_mut().insert(
@@ -314,6 +389,25 @@ ops   admin plain:correct-horse-battery
             let e = TokenStore::parse(text).unwrap_err();
             assert!(e.starts_with(want), "{text:?}: {e}");
         }
+    }
+
+    #[test]
+    fn database_rows_are_tokens_and_replace_the_old_ones() {
+        let rows = |owner: &str, role: &str, token: &str| {
+            vec![(owner.to_string(), role.to_string(), digest_hex(token))]
+        };
+        let tokens = Tokens::new(TokenStore::from_rows(Vec::new()).unwrap());
+        assert_eq!(tokens.verify("secret"), None);
+        tokens.replace(TokenStore::from_rows(rows("bob", "admin", "secret")).unwrap());
+        assert!(tokens.verify("secret").unwrap().is_admin());
+        tokens.replace(TokenStore::from_rows(Vec::new()).unwrap());
+        assert_eq!(tokens.verify("secret"), None, "a revoked token is refused");
+        let e = TokenStore::from_rows(rows("bob", "root", "x")).unwrap_err();
+        assert!(e.contains("role `root`"), "{e}");
+        let e = TokenStore::from_rows(rows("anonymous", "user", "x")).unwrap_err();
+        assert!(e.contains("`anonymous`"), "{e}");
+        assert_eq!(make_token().unwrap().len(), 64);
+        assert_ne!(make_token().unwrap(), make_token().unwrap());
     }
 
     #[test]

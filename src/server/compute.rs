@@ -20,6 +20,7 @@ use tokio::sync::oneshot;
 use tokio::time::Instant;
 
 use super::config::Limit;
+use super::cpu_rate::CpuMeter;
 use super::error::ApiError;
 
 /// How long background work may be passed over before it is served first: long enough
@@ -202,7 +203,8 @@ impl Compute {
         self.run_as(Priority::Interactive, f).await
     }
 
-    /// Runs `f` on a blocking thread once a slot is free for `priority`. Waiters of one
+    /// Runs `f` on a blocking thread once a slot is free for `priority`, charging its time
+    /// to the owner of the request being served ([`CpuMeter`]), if any. Waiters of one
     /// priority are served in arrival order, so no session starves another.
     pub async fn run_as<T, F>(&self, priority: Priority, f: F) -> Result<T, ApiError>
     where
@@ -210,9 +212,16 @@ impl Compute {
         T: Send + 'static,
     {
         let permit = self.gate.acquire(priority).await?;
+        // Read here, on the request's task: the blocking thread has no task-local.
+        let meter = CpuMeter::current();
         tokio::task::spawn_blocking(move || {
             let _permit = permit;
-            f()
+            let began = std::time::Instant::now();
+            let out = f();
+            if let Some(meter) = meter {
+                meter.charge(began.elapsed());
+            }
+            out
         })
         .await
         .map_err(|e| ApiError::Internal(format!("a compute task failed: {e}")))?

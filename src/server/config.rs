@@ -348,6 +348,8 @@ pub enum Limit {
     OwnerMaxStoredBytes,
     /// [`Quotas::owner_rate`].
     OwnerRate,
+    /// [`Quotas::owner_cpu_rate`].
+    OwnerCpuRate,
 }
 
 impl Limit {
@@ -375,6 +377,7 @@ impl Limit {
             Limit::OwnerMaxActiveJobs => "owner_max_active_jobs",
             Limit::OwnerMaxStoredBytes => "owner_max_stored_bytes",
             Limit::OwnerRate => "owner_rate",
+            Limit::OwnerCpuRate => "owner_cpu_rate",
         }
     }
 
@@ -391,7 +394,8 @@ impl Limit {
             | Limit::OwnerMaxParticles
             | Limit::OwnerMaxActiveJobs
             | Limit::OwnerMaxStoredBytes
-            | Limit::OwnerRate => StatusCode::TOO_MANY_REQUESTS,
+            | Limit::OwnerRate
+            | Limit::OwnerCpuRate => StatusCode::TOO_MANY_REQUESTS,
             Limit::MaxBodyBytes => StatusCode::PAYLOAD_TOO_LARGE,
             Limit::RequestTimeout => StatusCode::REQUEST_TIMEOUT,
             Limit::MaxParticles
@@ -407,7 +411,7 @@ impl Limit {
     }
 
     /// Every limit, in the order of [`ServerLimits`]' fields, then [`Quotas`]'.
-    pub const ALL: [Limit; 21] = [
+    pub const ALL: [Limit; 22] = [
         Limit::MaxSessions,
         Limit::MaxParticles,
         Limit::MaxTotalParticles,
@@ -429,6 +433,7 @@ impl Limit {
         Limit::OwnerMaxActiveJobs,
         Limit::OwnerMaxStoredBytes,
         Limit::OwnerRate,
+        Limit::OwnerCpuRate,
     ];
 }
 

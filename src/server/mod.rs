@@ -22,7 +22,7 @@
 //! - Security (docs/service.md, "Security"): `access` (the flags and the refusal to serve
 //!   off loopback without tokens), `auth` (bearer tokens, the middleware), `owner` (who a
 //!   request acts for), `host` (the `Host` allow-list), `cors`, `quota` (per-owner quotas
-//!   and rate limit), `ids` (random ids).
+//!   and rate limit), `cpu_rate` (the rate limit in compute seconds), `ids` (random ids).
 
 pub mod access;
 pub mod archive;
@@ -31,6 +31,7 @@ pub mod cache;
 pub mod compute;
 pub mod config;
 mod cors;
+pub mod cpu_rate;
 pub mod durable;
 pub mod error;
 pub mod expiry;
@@ -335,6 +336,29 @@ impl Predicate for SizeAtMost {
     }
 }
 
+/// Reads the database's live tokens into the server's (`--database-tokens`).
+async fn read_tokens(state: &AppState) -> Result<(), crate::farm::tokens::TokenError> {
+    if let (Some(farm), Some(tokens)) = (&state.farm, &state.access.tokens) {
+        tokens.replace(crate::farm::tokens::load(&farm.pool).await?);
+    }
+    Ok(())
+}
+
+/// Reads the tokens again every [`crate::farm::tokens::REFRESH`] until shutdown; while the
+/// database is away the tokens last read stay.
+async fn refresh_tokens(state: AppState) {
+    let mut shutdown = state.shutdown.clone();
+    loop {
+        tokio::select! {
+            _ = tokio::time::sleep(crate::farm::tokens::REFRESH) => {}
+            _ = shutdown.wait_for(|s| *s) => return,
+        }
+        if let Err(e) = read_tokens(&state).await {
+            tracing::warn!(error = %e, "cannot read the tokens again; keeping the last ones");
+        }
+    }
+}
+
 /// Serves on `listener` until `shutdown` resolves, then stops every session loop and step
 /// (they stop between substeps), closes every stream with a close frame, and gives
 /// requests in flight and running jobs `shutdown_grace_s` to finish before it returns
@@ -355,7 +379,18 @@ pub async fn run(
     if farm.is_some() {
         tracing::info!("distributed mode: jobs go to the database, workers run them");
     }
+    if config.access.database_tokens && farm.is_none() {
+        return Err(std::io::Error::other(
+            "--database-tokens needs the distributed mode: give --database-url and --store-url",
+        ));
+    }
     let state = state_with_farm(config, farm, rx)?;
+    if state.config.access.database_tokens {
+        // Refuse to start on a database whose tokens cannot be read, rather than refuse
+        // every request.
+        read_tokens(&state).await.map_err(std::io::Error::other)?;
+        tokio::spawn(refresh_tokens(state.clone()));
+    }
     restore_sessions(&state).await;
     let app = app(state.clone());
     tokio::spawn(retention::periodically(state.clone()));

@@ -2,7 +2,8 @@
 //! jobs, stored job bytes) and how fast it may ask the server to compute (a token bucket
 //! per owner). They bind every token holder, admins included; the tokenless loopback
 //! operator is bound only by the server-wide limits. Past a quota the answer is 429
-//! `limit_exceeded` naming the quota's flag; past the rate, 429 with `Retry-After`.
+//! `limit_exceeded` naming the quota's flag; past the rate, 429 with `Retry-After`. The
+//! rate in compute seconds is [`super::cpu_rate`]'s.
 
 use std::collections::HashMap;
 use std::sync::Mutex;
@@ -27,6 +28,10 @@ pub const DEFAULT_OWNER_MAX_STORED_BYTES: u64 = 2 << 30;
 pub const DEFAULT_OWNER_RATE: f64 = 20.0;
 /// Default [`Quotas::owner_burst`], compute requests.
 pub const DEFAULT_OWNER_BURST: f64 = 60.0;
+/// Default [`Quotas::owner_cpu_rate`], compute seconds per second (one slot on average).
+pub const DEFAULT_OWNER_CPU_RATE: f64 = 1.0;
+/// Default [`Quotas::owner_cpu_burst`], compute seconds.
+pub const DEFAULT_OWNER_CPU_BURST: f64 = 120.0;
 
 /// What each token holder may hold and ask for.
 #[derive(Clone, Debug, clap::Args)]
@@ -58,6 +63,13 @@ pub struct Quotas {
     /// Compute requests one owner may make at once after being idle (the bucket's size).
     #[arg(long, env = "TOONWATER_OWNER_BURST", default_value_t = DEFAULT_OWNER_BURST)]
     pub owner_burst: f64,
+    /// Compute seconds (time on the compute pool, per slot) one owner's requests may use
+    /// per second on average; past it 429 with `Retry-After`. 0 turns it off.
+    #[arg(long, env = "TOONWATER_OWNER_CPU_RATE", default_value_t = DEFAULT_OWNER_CPU_RATE)]
+    pub owner_cpu_rate: f64,
+    /// Compute seconds one owner may use at once after being idle (the bucket's size).
+    #[arg(long, env = "TOONWATER_OWNER_CPU_BURST", default_value_t = DEFAULT_OWNER_CPU_BURST)]
+    pub owner_cpu_burst: f64,
 }
 
 impl Default for Quotas {
@@ -69,6 +81,8 @@ impl Default for Quotas {
             owner_max_stored_bytes: DEFAULT_OWNER_MAX_STORED_BYTES,
             owner_rate: DEFAULT_OWNER_RATE,
             owner_burst: DEFAULT_OWNER_BURST,
+            owner_cpu_rate: DEFAULT_OWNER_CPU_RATE,
+            owner_cpu_burst: DEFAULT_OWNER_CPU_BURST,
         }
     }
 }

@@ -13,6 +13,7 @@ use serde_json::Value;
 use crate::server::AppState;
 use crate::server::compute::Priority;
 use crate::server::config::Limit;
+use crate::server::cpu_rate::CpuMeter;
 use crate::server::error::ApiError;
 use crate::server::extract::{ApiJson, optional_json};
 use crate::server::owner::Owner;
@@ -281,7 +282,9 @@ pub async fn run(
         )));
     }
     if let Some(generation) = session.start_run(mode) {
-        tokio::spawn(run_loop(state.clone(), session.clone(), generation));
+        // The loop's frames are charged to the owner who started it, as a step's are.
+        let meter = CpuMeter::current();
+        tokio::spawn(run_loop(state.clone(), session.clone(), generation, meter));
     }
     Ok(axum::Json(session.status()))
 }
@@ -299,9 +302,19 @@ pub async fn pause(
 
 /// Steps `session` one frame at a time, each on the compute pool, until it is paused,
 /// deleted or fails. In real-time mode it sleeps out the rest of each frame's `frame_dt`.
-async fn run_loop(state: AppState, session: Arc<Session>, generation: u64) {
+/// While the owner of `meter` is past its CPU rate the loop waits instead of stepping.
+async fn run_loop(
+    state: AppState,
+    session: Arc<Session>,
+    generation: u64,
+    meter: Option<CpuMeter>,
+) {
     let frame_dt = Duration::from_secs_f32(session.status().frame_dt);
     while let Some(mode) = session.run_mode(generation) {
+        if let Some(wait) = meter.as_ref().and_then(CpuMeter::must_wait) {
+            tokio::time::sleep(wait.min(Duration::from_millis(500))).await;
+            continue;
+        }
         let t0 = Instant::now();
         let s = session.clone();
         let priority = if session.watched() {
@@ -309,11 +322,12 @@ async fn run_loop(state: AppState, session: Arc<Session>, generation: u64) {
         } else {
             Priority::Background
         };
-        match state
-            .compute
-            .run_as(priority, move || s.step_blocking(1))
-            .await
-        {
+        let step = state.compute.run_as(priority, move || s.step_blocking(1));
+        let stepped = match meter.clone() {
+            Some(meter) => meter.scope(step).await,
+            None => step.await,
+        };
+        match stepped {
             Ok(status) => {
                 state.metrics.frames_stepped.add(1);
                 state.outputs.advance(&session.id, status.frame);
