@@ -120,6 +120,8 @@ paths:
         content:
           application/json:
             schema: { $ref: "#/components/schemas/CreateSession" }
+            examples:
+              preset: { summary: A built-in scene, value: { preset: drop } }
       responses:
         "201":
           description: Created; `Location` is the session's URL.
@@ -151,6 +153,12 @@ paths:
               parameters: { id: "$response.body#/id" }
             sessionFrame:
               operationId: sessionFrame
+              parameters: { id: "$response.body#/id" }
+            sessionProbes:
+              operationId: sessionProbes
+              parameters: { id: "$response.body#/id" }
+            checkpointSession:
+              operationId: checkpointSession
               parameters: { id: "$response.body#/id" }
             deleteSession:
               operationId: deleteSession
@@ -512,6 +520,8 @@ paths:
         content:
           application/json:
             schema: { $ref: "#/components/schemas/JobSpec" }
+            examples:
+              preset: { summary: Two frames of a built-in scene, value: { preset: drop, frames: 2 } }
       responses:
         "202":
           description: Accepted; `Location` is the job's URL.
@@ -531,6 +541,9 @@ paths:
               parameters: { id: "$response.body#/id" }
             jobArchive:
               operationId: jobArchive
+              parameters: { id: "$response.body#/id" }
+            resumeJob:
+              operationId: resumeJob
               parameters: { id: "$response.body#/id" }
             deleteJob:
               operationId: deleteJob
