@@ -3,7 +3,7 @@
 //! and slow-loris connections. Past the cap a connection gets a 503 with `Retry-After` and
 //! is closed at once, so file descriptors go back to the server as fast as they come.
 //! hyper's own answers to unparseable requests get the error shape from
-//! [`ShapedParseErrors`].
+//! `ShapedParseErrors` (in `parse_errors`).
 
 use std::future::Future;
 use std::pin::pin;
