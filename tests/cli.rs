@@ -86,18 +86,19 @@ fn simulate_writes_the_probes_of_a_scene_as_csv() {
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("time_s,H_m,P_Pa,X_m"));
-    let first: Vec<f64> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
+    let rows: Vec<Vec<f64>> = lines
+        .map(|line| line.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
-    // At t = 0 the column stands 0.2 m tall and its front is its far side, 0.1 m.
+    assert_eq!(rows.len(), 4, "{text}");
+    // At t = 0 the column stands 0.2 m tall and its front is its far side, 0.1 m; the
+    // fill lattice reads ρ0, so the wall sensor reads no pressure until the column weighs
+    // on it (hydrostatic ≈ 1.8 kPa at 2 cm under 0.2 m).
+    let first = &rows[0];
     assert_eq!(first[0], 0.0);
     assert!((first[1] - 0.2).abs() < 0.002, "{text}");
-    assert!(first[2] > 500.0, "{text}");
+    assert!(first[2].abs() < 100.0, "{text}");
     assert!((first[3] - 0.1).abs() < 1e-4, "{text}");
-    assert_eq!(lines.count(), 3, "{text}");
+    assert!(rows[1][2] > 500.0, "{text}");
 
     let (ok, _, stderr) = toonwater(&[
         "simulate",
