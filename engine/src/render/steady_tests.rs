@@ -40,10 +40,10 @@ fn strictly_changed(a: &RgbImage, b: &RgbImage) -> f32 {
 /// all ripple strokes redrawn a few levels differently around jiggling particles).
 #[test]
 fn resting_tank_at_720p_changes_under_a_fifth_of_a_percent_of_pixels_strictly() {
-    // 10 s: with boundary particles the floor no longer stops the water dead as the
-    // clamping wall did, so the slosh of the initial slump takes longer to die out (0.27 %
-    // of pixels still change at 4 s, 0.16 % at 10 s).
-    let mut sim = settled_tank(600);
+    // 15 s: with boundary particles the floor no longer stops the water dead as the
+    // clamping wall did, so the slosh of the initial slump takes longer to die out; the
+    // anisotropic surface follows the last of it more closely than the isotropic one.
+    let mut sim = settled_tank(900);
     let style = Style::default();
     let mut prev = frame(&sim, &style);
     let plain = Style {
