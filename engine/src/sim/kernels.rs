@@ -67,7 +67,7 @@ impl Kernels {
 
     /// Gradient of the spiky kernel W = 15/(π h⁶)(h − r)³ at offset `d` = x_i − x_j with
     /// length `r` > 0: −45/(π h⁶) (h − r)² d/r; 1/m⁴. Zero at and beyond h.
-    #[cfg(test)]
+    #[inline]
     pub(crate) fn spiky_grad(&self, d: Vec3, r: f32) -> Vec3 {
         if r >= self.h || r <= 0.0 {
             return Vec3::ZERO;
@@ -77,7 +77,7 @@ impl Kernels {
     }
 
     /// Laplacian of Müller's viscosity kernel: 45/(π h⁶) (h − r) for r < h, else 0; 1/m⁵.
-    #[cfg(test)]
+    #[inline]
     pub(crate) fn viscosity_laplacian(&self, r: f32) -> f32 {
         if r >= self.h {
             return 0.0;

@@ -55,11 +55,7 @@ impl BoundaryKernel for Poly6Spiky {
     }
     #[inline]
     fn grad(&self, d: Vec3, r: f32) -> Vec3 {
-        if r >= self.0.h || r <= 0.0 {
-            return Vec3::ZERO;
-        }
-        let q = self.0.h - r;
-        d * (-self.0.spiky_grad_coef * q * q / r)
+        self.0.spiky_grad(d, r)
     }
 }
 
@@ -75,11 +71,7 @@ impl BoundaryKernel for ViscosityLaplacian {
     }
     #[inline]
     fn w(&self, r: f32) -> f32 {
-        if r < self.0.h {
-            self.0.visc_lap_coef * (self.0.h - r)
-        } else {
-            0.0
-        }
+        self.0.viscosity_laplacian(r)
     }
     #[inline]
     fn grad(&self, _d: Vec3, _r: f32) -> Vec3 {
