@@ -212,6 +212,60 @@ fn dfsph_at_draft_compresses_less_than_muller2003_in_the_dam_break() {
     assert!(d < 0.006 && d < m, "dfsph {d}, muller2003 {m}");
 }
 
+/// A narrow 45-layer column at `draft` (mean tolerance 0.5 %), collapsing.
+fn deep_column(max_compression: f32) -> Scene {
+    scene(serde_json::json!({
+        "quality": "draft",
+        "domain": { "min": [0.0, 0.0, 0.0], "max": [0.6, 0.06, 0.6] },
+        "fluid": { "viscosity": 0.01 },
+        "solver": { "method": "dfsph", "max_substeps": 128, "max_compression": max_compression },
+        "blocks": [{ "min": [0.0, 0.0, 0.0], "max": [0.1, 0.06, 0.45] }]
+    }))
+}
+
+#[test]
+fn the_density_solve_leaves_no_particle_of_a_deep_column_far_compressed() {
+    // The largest density deviation of the first 50 ms, before the front meets a wall.
+    let worst = |max_compression| {
+        let mut sim = sim(&deep_column(max_compression));
+        (0..5)
+            .map(|_| sim.step_frame().unwrap().health.max_density_deviation)
+            .fold(0.0, f32::max)
+    };
+    // The mean alone (a bound of 50 % never binds) keeps the floor layer 6.7 %
+    // compressed; the default 2 % bound holds it at 2.0 % (the drift after the
+    // predicted solve adds a little).
+    let (capped, loose) = (worst(0.02), worst(0.5));
+    assert!(capped <= 0.03, "with the default bound: {capped}");
+    assert!(
+        loose >= 0.05,
+        "with the mean alone: {loose} (the case no longer shows it)"
+    );
+}
+
+/// The `breaking_wave` showcase's 45 cm column with `dfsph` at `draft`: with the mean
+/// tolerance alone its floor layer stayed 10–24 % compressed and sprang back, and the
+/// energy guard stopped it at frame 5.
+#[test]
+#[ignore = "≈10 s of release-mode simulation (29k particles, 12 frames); run by .ci/run with --ignored"]
+fn the_breaking_wave_runs_with_dfsph_at_draft_past_its_old_blow_up() {
+    let preset = toonwater_engine::scene::preset("breaking_wave").unwrap();
+    let mut doc = serde_json::to_value(preset).unwrap();
+    doc["quality"] = "draft".into();
+    doc["fluid"] = serde_json::json!({ "viscosity": 0.01 });
+    doc["solver"] = serde_json::json!({ "method": "dfsph", "max_substeps": 128 });
+    let mut sim = sim(&scene(doc));
+    let energy: Vec<f64> = (0..12)
+        .map(|_| {
+            let r = sim.step_frame().unwrap_or_else(|e| panic!("{e}"));
+            r.health.total_energy()
+        })
+        .collect();
+    // Not yet energy-tight: the floor's corners still spike (15 % at frame 3, measured)
+    // and the first 30 ms gain ≈1 % before the flow starts to lose it.
+    assert!(energy[11] <= 1.02 * energy[0], "{energy:?}");
+}
+
 /// The validation the issue asks for: `dfsph` at `final` (24k particles) against Martin &
 /// Moyce. Achieved on this machine: front error 15.5% (the simulated front runs ahead of
 /// the experiment; see docs/validation.md), mean density error 0.046–0.060%.

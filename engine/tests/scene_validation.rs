@@ -90,6 +90,22 @@ fn invalid_scenes_are_refused_naming_the_field() {
         ("solver.frame_dt", json!(5.0), "solver.frame_dt"),
         ("solver.cfl", json!(1.5), "solver.cfl"),
         ("solver.max_substeps", json!(0), "solver.max_substeps"),
+        // Below 1e-5, above 0.5, not positive.
+        (
+            "solver.max_compression",
+            json!(1e-6),
+            "solver.max_compression",
+        ),
+        (
+            "solver.max_compression",
+            json!(0.6),
+            "solver.max_compression",
+        ),
+        (
+            "solver.max_compression",
+            json!(-0.02),
+            "solver.max_compression",
+        ),
         ("solver.method", json!("sph2000"), "solver.method"),
         ("solver.walls", json!("ghost"), "solver.walls"),
         // The base scene runs `muller2003`, which has no mirror walls.

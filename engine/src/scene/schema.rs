@@ -238,6 +238,13 @@ pub struct Solver {
     /// over one substep, dt (Dρ/Dt)/ρ0, is at most this, dimensionless. Default 0.001.
     #[serde(default = "default_tolerance")]
     pub divergence_tolerance: f32,
+    /// `dfsph`: the constant-density solve also goes on while any particle's predicted
+    /// compression (ρ* − ρ0)/ρ0 is above this, dimensionless (a value below `tolerance`
+    /// acts as `tolerance`). Default 0.02 (2 %). The mean alone lets the bottom of a deep column stay
+    /// compressed (a 45-layer column at a 0.5 % mean held its floor layer at 10–24 %) and
+    /// spring back with more energy than it stored.
+    #[serde(default = "default_max_compression")]
+    pub max_compression: f32,
     /// `dfsph`: most iterations of each solve per substep. Default 100.
     #[serde(default = "default_max_iterations")]
     pub max_iterations: u32,
@@ -415,6 +422,9 @@ fn default_max_substeps() -> u32 {
 fn default_tolerance() -> f32 {
     0.001
 }
+fn default_max_compression() -> f32 {
+    0.02
+}
 fn default_max_iterations() -> u32 {
     100
 }
@@ -446,6 +456,7 @@ impl Default for Solver {
             max_substeps: default_max_substeps(),
             tolerance: default_tolerance(),
             divergence_tolerance: default_tolerance(),
+            max_compression: default_max_compression(),
             max_iterations: default_max_iterations(),
             walls: WallModel::default(),
         }

@@ -27,6 +27,9 @@ pub const MAX_SUBSTEPS: u32 = 100_000;
 pub const MIN_TOLERANCE: f32 = 1e-5;
 /// Largest `dfsph` tolerance, dimensionless.
 pub const MAX_TOLERANCE: f32 = 0.1;
+/// Largest `dfsph` `solver.max_compression`, dimensionless (its smallest is
+/// [`MIN_TOLERANCE`]).
+pub const MAX_COMPRESSION: f32 = 0.5;
 /// Most `dfsph` solver iterations per substep a scene may allow.
 pub const MAX_ITERATIONS: u32 = 10_000;
 /// Most probes a scene may have; each reads the fluid around it at every sample.
@@ -292,6 +295,19 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
                 },
             ));
         }
+    }
+    let worst = positive("solver.max_compression", s.max_compression)?;
+    if !(MIN_TOLERANCE..=MAX_COMPRESSION).contains(&worst) {
+        return Err(SceneError::invalid(
+            "solver.max_compression",
+            Problem::OutOfRange {
+                value: worst,
+                min: MIN_TOLERANCE,
+                max: MAX_COMPRESSION,
+                min_inclusive: true,
+                max_inclusive: true,
+            },
+        ));
     }
     if s.walls == WallModel::Mirror && s.method != SolverMethod::Dfsph {
         return Err(SceneError::invalid(

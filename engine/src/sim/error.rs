@@ -1,11 +1,13 @@
 //! Errors the simulation stops with, with what was seen as data.
 
+use crate::scene::SolverMethod;
+
 /// Why a simulation cannot go on.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// The state blew up or left the physical regime (see [`Instability`] for each cause
     /// and its bound). The particles are left as they were when it was seen.
-    #[error("unstable at frame {frame}, t = {time:.5} s: {reason}; {}", reason.remedy())]
+    #[error("unstable at frame {frame}, t = {time:.5} s: {reason}; {}", reason.remedy(*solver))]
     Unstable {
         /// Frame being computed when it happened.
         frame: u64,
@@ -13,6 +15,8 @@ pub enum SimError {
         time: f64,
         /// What was seen.
         reason: Instability,
+        /// The scene's solver, whose knobs the message names.
+        solver: SolverMethod,
     },
 }
 
@@ -75,26 +79,90 @@ pub enum Instability {
 }
 
 impl Instability {
-    /// The scene knobs that address this cause, as a sentence fragment.
-    pub fn remedy(&self) -> &'static str {
-        match self {
-            Self::NonFinite { .. } | Self::BlowUp { .. } => {
+    /// The scene knobs that address this cause with `solver`, as a sentence fragment.
+    pub fn remedy(&self, solver: SolverMethod) -> &'static str {
+        match (solver, self) {
+            (SolverMethod::Muller2003, Self::NonFinite { .. } | Self::BlowUp { .. }) => {
                 "try a smaller solver.cfl, a larger solver.max_substeps or a lower fluid.stiffness"
             }
-            Self::SubstepCap { .. } => {
+            (SolverMethod::Muller2003, Self::SubstepCap { .. }) => {
                 "try a larger solver.max_substeps, a lower fluid.stiffness, a lower \
                  fluid.viscosity or a coarser fluid.particle_spacing"
             }
-            Self::Compression { .. } => {
+            (SolverMethod::Muller2003, Self::Compression { .. }) => {
                 "try a higher fluid.stiffness, a higher fluid.viscosity or \
                  fluid.artificial_viscosity, or a smaller solver.cfl"
             }
-            Self::EnergyRise { .. } => {
+            (SolverMethod::Muller2003, Self::EnergyRise { .. }) => {
                 "try fluid.artificial_viscosity (0.1, the default, or more), a higher \
                  fluid.viscosity, a fluid.stiffness of at least 20 g H (compression under 5 %, \
                  H the water's depth) with a larger solver.max_substeps, or a coarser \
                  fluid.particle_spacing"
             }
+            // `dfsph` has no stiffness or artificial viscosity: its knobs are the step, the
+            // solve's bounds and the kernel's reach (its cubic spline wants twice the
+            // spacing; with fewer neighbours walls and corners go unstable).
+            (SolverMethod::Dfsph, Self::NonFinite { .. } | Self::BlowUp { .. }) => {
+                "try a smaller solver.cfl, a larger solver.max_substeps or a kernel radius \
+                 of twice the spacing (fluid.kernel_ratio 2)"
+            }
+            (SolverMethod::Dfsph, Self::SubstepCap { .. }) => {
+                "try a larger solver.max_substeps, a lower fluid.viscosity or a coarser \
+                 fluid.particle_spacing"
+            }
+            (SolverMethod::Dfsph, Self::Compression { .. }) => {
+                "try a lower solver.tolerance or solver.max_compression, a larger \
+                 solver.max_iterations or a smaller solver.cfl"
+            }
+            (SolverMethod::Dfsph, Self::EnergyRise { .. }) => {
+                "try a lower solver.max_compression or solver.tolerance, a smaller \
+                 solver.cfl, a kernel radius of twice the spacing (fluid.kernel_ratio 2) or \
+                 a higher fluid.viscosity"
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_solver_is_told_only_its_own_knobs() {
+        let reasons = [
+            Instability::NonFinite {
+                particle: 0,
+                quantity: "velocity",
+            },
+            Instability::BlowUp {
+                speed: 1e3,
+                bound: 10.0,
+            },
+            Instability::SubstepCap {
+                dt: 0.01,
+                limit: 0.001,
+                factor: 2.5,
+            },
+            Instability::Compression {
+                mean: 0.2,
+                bound: 0.1,
+            },
+            Instability::EnergyRise {
+                energy: 2.0,
+                reference: 1.0,
+                tolerance: 0.1,
+            },
+        ];
+        for r in &reasons {
+            let dfsph = r.remedy(SolverMethod::Dfsph);
+            for unused in ["stiffness", "artificial_viscosity"] {
+                assert!(!dfsph.contains(unused), "{r}: {dfsph}");
+            }
+            assert!(
+                r.remedy(SolverMethod::Muller2003)
+                    .contains("fluid.stiffness"),
+                "{r}"
+            );
         }
     }
 }

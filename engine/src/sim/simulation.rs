@@ -469,6 +469,7 @@ impl Simulation {
             frame: self.frame + 1,
             time: t,
             reason,
+            solver: self.valid.scene.solver.method,
         }
     }
 

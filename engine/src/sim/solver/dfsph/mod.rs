@@ -9,7 +9,8 @@
 //!    dt Dρ/Dt / ρ0 is within `divergence_tolerance` (at least one iteration);
 //! 3. non-pressure accelerations (gravity, Müller's viscosity Laplacian) → v*;
 //! 4. the constant-density solve: κ_i/ρ_i = max(ρ_i + dt Dρ_i/Dt − ρ0, 0) / (dt² D_i) until
-//!    the mean predicted compression is within `tolerance` (at least two iterations).
+//!    the mean predicted compression is within `tolerance` and no particle's is above
+//!    `max_compression` (at least two iterations).
 //!
 //! Each iteration moves v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib),
 //! where near a wall ∇W_ij includes the images of j across it and Σ_b the particle's own
@@ -25,7 +26,10 @@
 //! leaves is corrected in the next substep by an outward velocity that then stays in the
 //! flow. So a frame can gain a little energy, in proportion to the tolerance (measured in
 //! the dam break at 1 cm: at most +0.23% of the initial energy per frame at tolerance
-//! 0.5%, +0.02% at 0.1%); tests/dfsph.rs bounds it.
+//! 0.5%, +0.02% at 0.1%); tests/dfsph.rs bounds it. The mean alone is not enough in a
+//! deep column: it can be met while the floor layer stays compressed by far more, and
+//! that layer then springs back with energy the guard stops; so the solve also goes on
+//! until no particle's predicted compression is above `max_compression`.
 //!
 //! Walls and obstacles enter as Σ_b m W_ib and Σ_b m ∇W_ib (a [`BoundaryModel`], Akinci
 //! et al. 2012 boundary particles), the walls by default (`solver.walls = "akinci2012"`).
@@ -87,6 +91,9 @@ struct DfsphParams {
     tolerance: f32,
     /// Mean per-step density change the divergence solve stops at, dimensionless.
     divergence_tolerance: f32,
+    /// Largest predicted compression any particle may keep after the density solve,
+    /// dimensionless.
+    max_compression: f32,
     /// Most iterations of each solve per substep.
     max_iterations: u32,
     /// Smallest D a particle may be corrected with, (kg/m⁴)²: 1% of a resting particle's.
@@ -186,6 +193,7 @@ impl Dfsph {
             gravity,
             tolerance: s.tolerance,
             divergence_tolerance: s.divergence_tolerance,
+            max_compression: s.max_compression.max(s.tolerance),
             max_iterations: s.max_iterations,
         };
         let (min, max) = (

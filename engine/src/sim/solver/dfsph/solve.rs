@@ -40,7 +40,7 @@ impl Dfsph {
         // Warm start only where the solve has work now (as SPlisHSPlasH does): half the
         // last pressure pushed on a particle that is no longer compressed (one leaving
         // the bulk, the tip of a splash) would push it apart for nothing.
-        residual(
+        let _ = residual(
             &self.params,
             which,
             &self.grads,
@@ -66,7 +66,7 @@ impl Dfsph {
         apply(&self.grads, v, lists, warm, &self.wall_grad, dt, stop);
         let mut iterations = 0;
         loop {
-            let err = residual(
+            let (err, worst) = residual(
                 &self.params,
                 which,
                 &self.grads,
@@ -81,8 +81,12 @@ impl Dfsph {
                 &mut self.kr,
                 stop,
             );
+            let done = match which {
+                Solve::Divergence => err <= tol,
+                Solve::Density => err <= tol && worst <= self.params.max_compression,
+            };
             if stop.seen()
-                || (err <= tol && iterations >= min_iterations)
+                || (done && iterations >= min_iterations)
                 || iterations >= self.params.max_iterations
                 || n == 0
             {
@@ -125,7 +129,7 @@ fn density_rate(
 }
 
 /// Writes κ_i/ρ_i for the next velocity update into `kr` and returns the mean error the
-/// solve is measured by.
+/// solve is measured by and the largest particle's, both over ρ0.
 #[allow(clippy::too_many_arguments)]
 fn residual(
     p: &DfsphParams,
@@ -141,19 +145,19 @@ fn residual(
     dt: f32,
     kr: &mut Vec<f32>,
     stop: &StopCheck,
-) -> f32 {
+) -> (f32, f32) {
     kr.resize(v.len(), 0.0);
     let rho0 = p.rest_density;
-    let sum: f64 = kr
+    let (sum, worst) = kr
         .par_chunks_mut(CHUNK)
         .zip(lists.chunks.par_iter())
         .zip(grads.par_iter())
         .zip(images.par_iter())
         .enumerate()
         .map(|(c, (((out, list), g), img))| {
-            let mut s = 0.0f64;
+            let (mut s, mut worst) = (0.0f64, 0.0f32);
             if stop.at_chunk(c) {
-                return s;
+                return (s, worst);
             }
             for (k, o) in out.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
@@ -173,13 +177,20 @@ fn residual(
                 };
                 *o = kappa;
                 s += err as f64;
+                // A particle the solve cannot push (1/D clamped to 0) must not hold it open.
+                if inv_d[i] > 0.0 {
+                    worst = worst.max(err);
+                }
             }
-            s
+            (s, worst)
         })
         .collect::<Vec<_>>()
         .into_iter()
-        .sum();
-    (sum / v.len().max(1) as f64 / rho0 as f64) as f32
+        .fold((0.0f64, 0.0f32), |(s, w), (cs, cw)| (s + cs, w.max(cw)));
+    (
+        (sum / v.len().max(1) as f64 / rho0 as f64) as f32,
+        worst / rho0,
+    )
 }
 
 /// v_i −= dt (Σ_j m (κ_i/ρ_i + κ_j/ρ_j) ∇W_ij + κ_i/ρ_i Σ_b m ∇W_ib).
