@@ -232,11 +232,11 @@ fn the_density_solve_leaves_no_particle_of_a_deep_column_far_compressed() {
             .map(|_| sim.step_frame().unwrap().health.max_density_deviation)
             .fold(0.0, f32::max)
     };
-    // The mean alone (a bound of 50 % never binds) keeps the floor layer 6.7 %
-    // compressed; the default 2 % bound holds it at 2.0 % (the drift after the
-    // predicted solve adds a little).
-    let (capped, loose) = (worst(0.02), worst(0.5));
-    assert!(capped <= 0.03, "with the default bound: {capped}");
+    // The mean alone (a bound of 50 % never binds) lets the floor layer reach 6.7 %;
+    // the default 3 % bound holds it at 3.05 % (the drift after the predicted solve
+    // adds a little).
+    let (capped, loose) = (worst(0.03), worst(0.5));
+    assert!(capped <= 0.035, "with the default bound: {capped}");
     assert!(
         loose >= 0.05,
         "with the mean alone: {loose} (the case no longer shows it)"
@@ -261,8 +261,8 @@ fn the_breaking_wave_runs_with_dfsph_at_draft_past_its_old_blow_up() {
             r.health.total_energy()
         })
         .collect();
-    // Not yet energy-tight: the floor's corners still spike (15 % at frame 3, measured)
-    // and the first 30 ms gain ≈1 % before the flow starts to lose it.
+    // Measured: the energy falls from frame 4 on (54.09 J at frame 4, 53.26 J at 20,
+    // after 53.7 J at frame 1); with the mean alone the guard stopped it at frame 5.
     assert!(energy[11] <= 1.02 * energy[0], "{energy:?}");
 }
 

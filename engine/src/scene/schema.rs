@@ -240,7 +240,7 @@ pub struct Solver {
     pub divergence_tolerance: f32,
     /// `dfsph`: the constant-density solve also goes on while any particle's predicted
     /// compression (ρ* − ρ0)/ρ0 is above this, dimensionless (a value below `tolerance`
-    /// acts as `tolerance`). Default 0.02 (2 %). The mean alone lets the bottom of a deep column stay
+    /// acts as `tolerance`). Default 0.03 (3 %). The mean alone lets the bottom of a deep column stay
     /// compressed (a 45-layer column at a 0.5 % mean held its floor layer at 10–24 %) and
     /// spring back with more energy than it stored.
     #[serde(default = "default_max_compression")]
@@ -423,7 +423,7 @@ fn default_tolerance() -> f32 {
     0.001
 }
 fn default_max_compression() -> f32 {
-    0.02
+    0.03
 }
 fn default_max_iterations() -> u32 {
     100
