@@ -4,30 +4,11 @@
 use super::density_simd::{self, SoaPositions};
 use super::kernels::{Kernels, poly6_cube};
 use super::neighbours::{CHUNK, NeighbourLists};
+use super::simd::Simd;
 use super::stop::StopCheck;
 use crate::neighbourhood::Grid;
 use glam::Vec3;
 use rayon::prelude::*;
-
-/// How the density pass tests candidates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Scan {
-    /// One candidate at a time: the reference.
-    Scalar,
-    /// 16 at a time with AVX-512 ([`density_simd`]); the same bits as `Scalar`.
-    Avx512,
-}
-
-impl Scan {
-    /// The fastest scan this CPU runs.
-    pub(crate) fn detect() -> Self {
-        if density_simd::available() {
-            Self::Avx512
-        } else {
-            Self::Scalar
-        }
-    }
-}
 
 /// Computes ρ_i = m Σ_j W_poly6(|x_i − x_j|) (self included) into `density` (kg/m³) and
 /// rebuilds `lists` with every j ≠ i closer than h. `grid` must be sorted for `positions`.
@@ -44,7 +25,7 @@ pub(crate) fn density_pass(
     stop: &StopCheck,
 ) {
     density_pass_with(
-        Scan::detect(),
+        Simd::detect(),
         grid,
         positions,
         kernels,
@@ -55,10 +36,12 @@ pub(crate) fn density_pass(
     );
 }
 
-/// [`density_pass`] with the scan chosen by the caller (tests hold the two equal).
+/// [`density_pass`] with the scan's vector level chosen by the caller (tests hold the levels
+/// equal): [`Simd::Scalar`] tests one candidate at a time, the others 16 or 8 at a time
+/// ([`density_simd`]).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn density_pass_with(
-    scan: Scan,
+    scan: Simd,
     grid: &Grid,
     positions: &[Vec3],
     kernels: &Kernels,
@@ -71,7 +54,7 @@ pub(crate) fn density_pass_with(
     let scale = mass * kernels.poly6_coef;
     lists.resize_for(positions.len());
     let NeighbourLists { chunks, soa } = lists;
-    if scan == Scan::Avx512 {
+    if scan != Simd::Scalar {
         soa.fill(positions);
     } else {
         *soa = SoaPositions::default();
@@ -93,15 +76,15 @@ pub(crate) fn density_pass_with(
             for (k, rho) in dens.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
                 let (sum, hits) = match scan {
-                    Scan::Scalar => scan_scalar(grid, positions, i, h, &mut buf),
-                    Scan::Avx512 => {
+                    Simd::Scalar => scan_scalar(grid, positions, i, h, &mut buf),
+                    level => {
                         let xi = positions[i];
                         let cell = grid.cell_of(xi);
                         if cell != rows.0 {
                             let (r, n) = grid.cell_neighbour_rows(cell, h);
                             rows = (cell, r, n);
                         }
-                        scan_simd(soa, &rows.1[..rows.2], xi, i, h, &mut buf, &mut r2)
+                        scan_simd(level, soa, &rows.1[..rows.2], xi, i, h, &mut buf, &mut r2)
                     }
                 };
                 list.reserve_particle(hits);
@@ -117,7 +100,9 @@ pub(crate) fn density_pass_with(
 /// own, so the hits and their order are the same). The hits' squared distances come with
 /// them and the sum runs over those in the same order, so the bits are the same too.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn scan_simd(
+    level: Simd,
     soa: &SoaPositions,
     rows: &[(u32, u32)],
     xi: Vec3,
@@ -133,7 +118,7 @@ fn scan_simd(
         buf.resize(room.next_power_of_two(), 0);
         r2.resize(room.next_power_of_two(), 0.0);
     }
-    let n = density_simd::compact_rows(soa, rows, xi, i as u32, h2, buf, r2);
+    let n = density_simd::compact_rows(level, soa, rows, xi, i as u32, h2, buf, r2);
     let mut sum = poly6_cube(h2);
     for &d2 in &r2[..n] {
         sum += poly6_cube(h2 - d2);
@@ -246,22 +231,18 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(32))]
-        /// The SIMD scan is the scalar scan's arithmetic in another shape: the same lists
-        /// and the same density bits. (Trivially true where the CPU lacks AVX-512F; the
-        /// benchmark machine and CI have it.)
+        /// Each vector scan this CPU runs (AVX2, AVX-512F) is the scalar scan's arithmetic in
+        /// another shape: the same lists and the same density bits.
         #[test]
         fn simd_scan_gives_the_scalar_scan_s_bits(
             raw in prop::collection::vec((-0.05f32..0.45, -0.05f32..0.3, -0.05f32..0.6), 1..3000),
             h in 0.02f32..0.08,
         ) {
-            if Scan::detect() == Scan::Scalar {
-                return Ok(());
-            }
             let mut grid = Grid::new(Vec3::ZERO, Vec3::new(0.4, 0.25, 0.5), h);
             let pos = sorted_positions(&raw, &mut grid);
             let kernels = Kernels::new(h);
             let mut runs = Vec::new();
-            for scan in [Scan::Scalar, Scan::Avx512] {
+            for &scan in Simd::supported() {
                 let mut lists = NeighbourLists::default();
                 let mut density = vec![0.0f32; pos.len()];
                 density_pass_with(scan, &grid, &pos, &kernels, 0.02, &mut lists, &mut density, &StopCheck::never());
@@ -269,7 +250,9 @@ mod tests {
                 let bits: Vec<u32> = density.iter().map(|d| d.to_bits()).collect();
                 runs.push((lists, bits));
             }
-            prop_assert!(runs[0] == runs[1], "the SIMD scan differs from the scalar one");
+            for (run, scan) in runs.iter().zip(Simd::supported()).skip(1) {
+                prop_assert!(run == &runs[0], "the {:?} scan differs from the scalar one", scan);
+            }
         }
     }
 

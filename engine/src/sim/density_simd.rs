@@ -1,12 +1,15 @@
-//! The density pass's candidate test, 16 candidates at a time with AVX-512: positions in
-//! separate x, y and z arrays, one masked compare per 16 candidates and a compress-store
-//! of the hits' indices and squared distances.
+//! The density pass's candidate test, 16 candidates at a time with AVX-512 or 8 with AVX2:
+//! positions in separate x, y and z arrays, one compare per 16 (8) candidates and the hits'
+//! indices and squared distances compacted to the front of two buffers. AVX-512 has a
+//! compress instruction; AVX2 has none, so its hit mask (`movemask`) picks one of 256
+//! lane permutations from a table and a lane permute does the compaction.
 //!
 //! The squared distance is computed with the scalar path's operations in its order
 //! ((dx² + dy²) + dz², no fused multiply-add) and the hits come out in candidate order,
 //! so the density sum over them, done by the caller in that order, has the scalar path's
 //! bits: the scalar scan stays the reference and a test holds the two equal.
 
+use super::simd::Simd;
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -49,27 +52,17 @@ impl SoaPositions {
 /// Entries past the candidates that [`compact_rows`] may overwrite.
 pub(crate) const SLACK: usize = 16;
 
-/// Whether this CPU runs [`compact_rows`].
-pub(crate) fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("popcnt")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// Writes to the front of `idx` the candidates of `rows` (ranges of `soa`) closer than
 /// √`h2` to `xi`, skipping `me`, in candidate order, and their squared distances to the
 /// front of `r2`; returns the hit count. Both buffers must hold every candidate and
-/// [`SLACK`] more (each 16-candidate test stores 16 lanes, of which the hits are kept).
+/// [`SLACK`] more (each 16- or 8-candidate test stores all its lanes, of which the hits
+/// are kept).
 ///
 /// # Panics
-/// When [`available`] is false.
+/// When `level` is [`Simd::Scalar`] or this CPU does not run it.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn compact_rows(
+    level: Simd,
     soa: &SoaPositions,
     rows: &[(u32, u32)],
     xi: Vec3,
@@ -85,17 +78,25 @@ pub(crate) fn compact_rows(
             .all(|&(a, b)| a <= b && b as usize <= soa.x.len())
     );
     assert!(soa.y.len() == soa.x.len() && soa.z.len() == soa.x.len());
+    assert!(
+        level != Simd::Scalar && level.available(),
+        "{level:?} is not a vector level this CPU runs"
+    );
     #[cfg(target_arch = "x86_64")]
     {
-        assert!(available(), "AVX-512F or POPCNT is not available");
-        // SAFETY: the CPU has AVX-512F and POPCNT (checked above); rows lie within the arrays and
+        // SAFETY: the CPU runs the level (checked above); rows lie within the arrays and
         // the buffers hold every candidate (asserted above).
-        unsafe { x86::compact_rows(soa, rows, xi, me, h2, idx, r2) }
+        unsafe {
+            match level {
+                Simd::Avx512 => x86::compact_rows(soa, rows, xi, me, h2, idx, r2),
+                _ => x86::compact_rows_avx2(soa, rows, xi, me, h2, idx, r2),
+            }
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (xi, me, h2);
-        panic!("AVX-512F is not available");
+        let _ = (soa, xi, me, h2);
+        unreachable!("no vector level off x86_64");
     }
 }
 
@@ -172,6 +173,112 @@ mod x86 {
                 }
                 n += hits.count_ones() as usize;
                 s += 16;
+            }
+        }
+        n
+    }
+
+    /// For each 8-bit hit mask, the lanes of its set bits in ascending order, one byte
+    /// each (the rest 0): the permutation that moves the hits to the front.
+    const COMPACT: [u64; 256] = {
+        let mut t = [0u64; 256];
+        let mut m = 0;
+        while m < 256 {
+            let (mut out, mut k, mut lane) = (0u64, 0, 0);
+            while lane < 8 {
+                if m & (1 << lane) != 0 {
+                    out |= (lane as u64) << (8 * k);
+                    k += 1;
+                }
+                lane += 1;
+            }
+            t[m] = out;
+            m += 1;
+        }
+        t
+    };
+
+    /// [`super::compact_rows`] for AVX2 without its checks: 8 candidates per compare, the
+    /// hits moved to the front by the [`COMPACT`] permutation of their mask.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and POPCNT; every row lies within the arrays; `idx` and `r2` hold
+    /// every candidate and [`super::SLACK`] more.
+    #[target_feature(enable = "avx2,popcnt")]
+    pub(super) unsafe fn compact_rows_avx2(
+        soa: &SoaPositions,
+        rows: &[(u32, u32)],
+        xi: Vec3,
+        me: u32,
+        h2: f32,
+        idx: &mut [u32],
+        r2: &mut [f32],
+    ) -> usize {
+        let (px, py, pz) = (
+            _mm256_set1_ps(xi.x),
+            _mm256_set1_ps(xi.y),
+            _mm256_set1_ps(xi.z),
+        );
+        let vh2 = _mm256_set1_ps(h2);
+        let vme = _mm256_set1_epi32(me as i32);
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let mut n = 0usize;
+        for &(a, b) in rows {
+            let mut s = a as usize;
+            while s < b as usize {
+                let left = b as usize - s;
+                let j = _mm256_add_epi32(_mm256_set1_epi32(s as i32), lanes);
+                // SAFETY: a full load reads 8 candidates of the row; a short one masks the
+                // lanes past its end off, and those lanes read nothing.
+                let (x, y, z, valid) = unsafe {
+                    let (xp, yp, zp) = (
+                        soa.x.as_ptr().add(s),
+                        soa.y.as_ptr().add(s),
+                        soa.z.as_ptr().add(s),
+                    );
+                    if left >= 8 {
+                        (
+                            _mm256_loadu_ps(xp),
+                            _mm256_loadu_ps(yp),
+                            _mm256_loadu_ps(zp),
+                            _mm256_set1_epi32(-1),
+                        )
+                    } else {
+                        let m = _mm256_cmpgt_epi32(_mm256_set1_epi32(left as i32), lanes);
+                        (
+                            _mm256_maskload_ps(xp, m),
+                            _mm256_maskload_ps(yp, m),
+                            _mm256_maskload_ps(zp, m),
+                            m,
+                        )
+                    }
+                };
+                let (dx, dy, dz) = (
+                    _mm256_sub_ps(px, x),
+                    _mm256_sub_ps(py, y),
+                    _mm256_sub_ps(pz, z),
+                );
+                // (dx² + dy²) + dz², unfused: the scalar path's bits.
+                let d2 = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                let near = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LT_OQ>(d2, vh2));
+                let keep =
+                    _mm256_andnot_si256(_mm256_cmpeq_epi32(j, vme), _mm256_and_si256(near, valid));
+                let mask = _mm256_movemask_ps(_mm256_castsi256_ps(keep)) as u32;
+                let perm = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(COMPACT[mask as usize] as i64));
+                // SAFETY: n counts hits among the candidates before s, so n + 8 lies
+                // within candidates + SLACK.
+                unsafe {
+                    _mm256_storeu_si256(
+                        idx.as_mut_ptr().add(n).cast(),
+                        _mm256_permutevar8x32_epi32(j, perm),
+                    );
+                    _mm256_storeu_ps(r2.as_mut_ptr().add(n), _mm256_permutevar8x32_ps(d2, perm));
+                }
+                n += mask.count_ones() as usize;
+                s += 8;
             }
         }
         n

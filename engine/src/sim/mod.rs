@@ -15,7 +15,9 @@
 //!   swept collisions, every solver) and `akinci2012` (Akinci et al. 2012 boundary
 //!   particles, the solid's share of `dfsph`'s density and pressure sums).
 //! - `density`: the poly6 density pass that builds the neighbour lists on the crate's
-//!   shared neighbour grid; `neighbours`: those lists and the naive O(n²) reference search.
+//!   shared neighbour grid (its vector scans in `density_simd`); `neighbours`: those lists
+//!   and the naive O(n²) reference search; `simd`: which vector level (AVX-512F, AVX2 or
+//!   none) the passes run, detected at run time.
 //! - `kernels`: Müller's poly6, spiky and viscosity kernels (and the one poly6 the
 //!   surface uses too); `cubic`: the cubic spline of `dfsph` and `akinci2012`.
 //! - `checkpoint/`: the state between frames as versioned bytes and back
@@ -39,6 +41,7 @@ pub(crate) mod neighbours;
 mod particles;
 mod phases;
 mod report;
+mod simd;
 mod simulation;
 mod solver;
 mod stop;

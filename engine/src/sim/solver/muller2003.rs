@@ -39,6 +39,7 @@ use crate::sim::kernels::Kernels;
 use crate::sim::neighbours::{CHUNK, ChunkNeighbours, NeighbourLists};
 use crate::sim::particles::Particles;
 use crate::sim::phases::PhaseTimes;
+use crate::sim::simd::Simd;
 use crate::sim::stop::StopCheck;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -75,7 +76,7 @@ impl Muller2003 {
             },
             artificial_viscosity: fluid.artificial_viscosity,
             density_diffusion: fluid.density_diffusion,
-            simd: muller2003_simd::available(),
+            simd: Simd::detect(),
         };
         Self {
             params,
@@ -206,8 +207,9 @@ struct ForceParams {
     artificial_viscosity: f32,
     /// δ of the density filter, dimensionless (0: off).
     density_diffusion: f32,
-    /// Whether the paper's sums run 16 particles at a time ([`muller2003_simd`]).
-    simd: bool,
+    /// The vector level of the paper's sums ([`muller2003_simd`]: 16 or 8 particles at a
+    /// time; [`Simd::Scalar`]: [`neighbour_sums`]).
+    simd: Simd,
 }
 
 impl ForceParams {
@@ -431,7 +433,7 @@ fn simd_sums<const TENSION: bool, const AV: bool>(
     first: usize,
     list: &ChunkNeighbours,
 ) -> Option<Vec<(Vec3, Vec3)>> {
-    if TENSION || AV || !params.simd {
+    if TENSION || AV || params.simd == Simd::Scalar {
         return None;
     }
     let consts = SumConsts {
@@ -447,7 +449,7 @@ fn simd_sums<const TENSION: bool, const AV: bool>(
         eos_density: f.eos_density,
     };
     let mut out = vec![(Vec3::ZERO, Vec3::ZERO); list.offsets.len() - 1];
-    muller2003_simd::chunk_sums(&consts, &fields, first, list, &mut out);
+    muller2003_simd::chunk_sums(params.simd, &consts, &fields, first, list, &mut out);
     Some(out)
 }
 

@@ -1,5 +1,6 @@
-//! `muller2003`'s pressure and viscosity sums for 16 particles at a time with AVX-512:
-//! lane l walks particle i + l's neighbour list, the neighbours' fields gathered.
+//! `muller2003`'s pressure and viscosity sums for 16 particles at a time with AVX-512 or 8
+//! with AVX2: lane l walks particle i + l's neighbour list, the neighbours' fields
+//! gathered.
 //!
 //! Each lane does the scalar loop's operations on its own particle in the scalar loop's
 //! order (no fused multiply-add, IEEE division and square root, the same `max` for the
@@ -8,6 +9,7 @@
 //! (no surface tension, no artificial viscosity) takes this path.
 
 use crate::sim::neighbours::ChunkNeighbours;
+use crate::sim::simd::Simd;
 use glam::Vec3;
 
 /// The constants the sums read.
@@ -36,25 +38,15 @@ pub(super) struct SumFields<'a> {
     pub(super) eos_density: &'a [f32],
 }
 
-/// Whether this CPU runs [`chunk_sums`].
-pub(super) fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// For each particle `first + k` of a chunk with lists `list`, the pressure sum
 /// Σ (p_i + p_j)/ρ_j (h − r)² d/r (pairs at r > 0) and the viscosity sum
 /// Σ (v_j − v_i)(h − r)/ρ_j into `out[k]`, as `muller2003`'s scalar loop computes them.
 ///
 /// # Panics
-/// When [`available`] is false, or a list or `out` does not fit the fields.
+/// When `level` is [`Simd::Scalar`] or this CPU does not run it, or a list or `out` does
+/// not fit the fields.
 pub(super) fn chunk_sums(
+    level: Simd,
     c: &SumConsts,
     f: &SumFields,
     first: usize,
@@ -71,17 +63,26 @@ pub(super) fn chunk_sums(
             .last()
             .is_some_and(|&e| e as usize <= list.indices.len())
     );
+    assert!(
+        level != Simd::Scalar && level.available(),
+        "{level:?} is not a vector level this CPU runs"
+    );
     #[cfg(target_arch = "x86_64")]
     {
-        assert!(available(), "AVX-512F is not available");
-        // SAFETY: the CPU has AVX-512F; offsets and particles lie within their arrays
-        // (asserted above), and the kernel clamps each neighbour index into them.
-        unsafe { x86::chunk_sums(c, f, first, list, out) }
+        // SAFETY: the CPU runs the level (checked above); offsets and particles lie within
+        // their arrays (asserted above), and the kernels clamp each neighbour index into
+        // them.
+        unsafe {
+            match level {
+                Simd::Avx512 => x86::chunk_sums(c, f, first, list, out),
+                _ => x86::chunk_sums_avx2(c, f, first, list, out),
+            }
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (c, first);
-        panic!("AVX-512F is not available");
+        let _ = (c, f, first, list, out);
+        unreachable!("no vector level off x86_64");
     }
 }
 
@@ -239,6 +240,158 @@ mod x86 {
                 *o = (Vec3::new(a(0), a(1), a(2)), Vec3::new(a(3), a(4), a(5)));
             }
             g += 16;
+        }
+    }
+
+    /// Three components of a `Vec3` array gathered at `idx3` = 3 × index, AVX2; lanes off
+    /// in `m` read nothing and hold 0.
+    ///
+    /// # Safety
+    /// AVX2; every `idx3 + 2` of a lane on in `m` lies within `a`'s floats.
+    #[target_feature(enable = "avx2")]
+    unsafe fn gather3_avx2(a: &[Vec3], m: __m256, idx3: __m256i) -> [__m256; 3] {
+        let p = a.as_ptr().cast::<f32>();
+        let z = _mm256_setzero_ps();
+        let one = _mm256_set1_epi32(1);
+        let idx_y = _mm256_add_epi32(idx3, one);
+        let idx_z = _mm256_add_epi32(idx_y, one);
+        // SAFETY: the caller's bound.
+        unsafe {
+            [
+                _mm256_mask_i32gather_ps::<4>(z, p, idx3, m),
+                _mm256_mask_i32gather_ps::<4>(z, p, idx_y, m),
+                _mm256_mask_i32gather_ps::<4>(z, p, idx_z, m),
+            ]
+        }
+    }
+
+    /// [`super::chunk_sums`] for AVX2 without its checks: [`chunk_sums`]'s loop on 8
+    /// lanes, its masked adds as blends (a blend keeps the sum's bits where a lane is off,
+    /// as a masked add does).
+    ///
+    /// # Safety
+    /// AVX2; the bounds [`super::chunk_sums`] asserts (neighbour indices need none: they
+    /// are clamped to the last particle, which a valid list never exceeds).
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn chunk_sums_avx2(
+        c: &SumConsts,
+        f: &SumFields,
+        first: usize,
+        list: &ChunkNeighbours,
+        out: &mut [(Vec3, Vec3)],
+    ) {
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        let (vh, vk) = (_mm256_set1_ps(c.h), _mm256_set1_ps(c.stiffness));
+        let (vrest, vfloor) = (_mm256_set1_ps(c.rest_density), _mm256_set1_ps(c.floor));
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let three = _mm256_set1_epi32(3);
+        let last = _mm256_set1_epi32(f.positions.len() as i32 - 1);
+        let eos_is_density = std::ptr::eq(f.eos_density, f.density);
+        // `max_ps` returns its second operand for a NaN, as `f32::max` returns the
+        // non-NaN one.
+        let pressure =
+            |rho: __m256| _mm256_max_ps(_mm256_mul_ps(vk, _mm256_sub_ps(rho, vrest)), vfloor);
+        let count = out.len();
+        let idx_ptr = list.indices.as_ptr().cast::<i32>();
+        let offsets = list.offsets.as_ptr().cast::<i32>();
+        let mut g = 0;
+        while g < count {
+            let left = count - g;
+            let valid_i = _mm256_cmpgt_epi32(_mm256_set1_epi32(left as i32), lanes);
+            let valid = _mm256_castsi256_ps(valid_i);
+            // SAFETY: offsets g..=g + 8 are read only for valid lanes (offsets has
+            // count + 1 entries).
+            let (start, end) = unsafe {
+                (
+                    _mm256_maskload_epi32(offsets.add(g), valid_i),
+                    _mm256_maskload_epi32(offsets.add(g + 1), valid_i),
+                )
+            };
+            let len = _mm256_sub_epi32(end, start);
+            let most = (0..left.min(8))
+                .map(|l| list.offsets[g + l + 1] - list.offsets[g + l])
+                .max()
+                .unwrap_or(0);
+            let i = _mm256_add_epi32(_mm256_set1_epi32((first + g) as i32), lanes);
+            let i3 = _mm256_mullo_epi32(i, three);
+            // SAFETY: particles first + g + l of valid lanes exist.
+            let ([xi, yi, zi], [vxi, vyi, vzi], eos_i) = unsafe {
+                (
+                    gather3_avx2(f.positions, valid, i3),
+                    gather3_avx2(f.velocities, valid, i3),
+                    _mm256_maskload_ps(f.eos_density.as_ptr().add(first + g), valid_i),
+                )
+            };
+            let p_i = pressure(eos_i);
+            let (mut fpx, mut fpy, mut fpz) = (zero, zero, zero);
+            let (mut fvx, mut fvy, mut fvz) = (zero, zero, zero);
+            for t in 0..most as i32 {
+                let m_i = _mm256_and_si256(valid_i, _mm256_cmpgt_epi32(len, _mm256_set1_epi32(t)));
+                let m = _mm256_castsi256_ps(m_i);
+                let at = _mm256_add_epi32(start, _mm256_set1_epi32(t));
+                // SAFETY: lane l's entry t < its list length lies within the indices; the
+                // clamp keeps every index a particle's.
+                let ([xj, yj, zj], [vxj, vyj, vzj], rho_j, eos_j) = unsafe {
+                    let j =
+                        _mm256_mask_i32gather_epi32::<4>(_mm256_setzero_si256(), idx_ptr, at, m_i);
+                    let j = _mm256_min_epu32(j, last);
+                    let j3 = _mm256_mullo_epi32(j, three);
+                    (
+                        gather3_avx2(f.positions, m, j3),
+                        gather3_avx2(f.velocities, m, j3),
+                        _mm256_mask_i32gather_ps::<4>(one, f.density.as_ptr(), j, m),
+                        if eos_is_density {
+                            zero
+                        } else {
+                            _mm256_mask_i32gather_ps::<4>(zero, f.eos_density.as_ptr(), j, m)
+                        },
+                    )
+                };
+                let eos_j = if eos_is_density { rho_j } else { eos_j };
+                let (dx, dy, dz) = (
+                    _mm256_sub_ps(xi, xj),
+                    _mm256_sub_ps(yi, yj),
+                    _mm256_sub_ps(zi, zj),
+                );
+                let r2 = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                let r = _mm256_sqrt_ps(r2);
+                let inv_rho_j = _mm256_div_ps(one, rho_j);
+                let q = _mm256_sub_ps(vh, r);
+                // Coincident particles have no pressure direction; viscosity still acts.
+                let apart = _mm256_and_ps(m, _mm256_cmp_ps::<_CMP_GT_OQ>(r, zero));
+                let p_j = pressure(eos_j);
+                let s = _mm256_div_ps(
+                    _mm256_mul_ps(
+                        _mm256_mul_ps(_mm256_mul_ps(_mm256_add_ps(p_i, p_j), inv_rho_j), q),
+                        q,
+                    ),
+                    r,
+                );
+                let add = |acc: __m256, term: __m256, on: __m256| {
+                    _mm256_blendv_ps(acc, _mm256_add_ps(acc, term), on)
+                };
+                fpx = add(fpx, _mm256_mul_ps(dx, s), apart);
+                fpy = add(fpy, _mm256_mul_ps(dy, s), apart);
+                fpz = add(fpz, _mm256_mul_ps(dz, s), apart);
+                let w = _mm256_mul_ps(q, inv_rho_j);
+                fvx = add(fvx, _mm256_mul_ps(_mm256_sub_ps(vxj, vxi), w), m);
+                fvy = add(fvy, _mm256_mul_ps(_mm256_sub_ps(vyj, vyi), w), m);
+                fvz = add(fvz, _mm256_mul_ps(_mm256_sub_ps(vzj, vzi), w), m);
+            }
+            let mut lanes_out = [[0.0f32; 8]; 6];
+            for (dst, v) in lanes_out.iter_mut().zip([fpx, fpy, fpz, fvx, fvy, fvz]) {
+                // SAFETY: 8 floats fit the array.
+                unsafe { _mm256_storeu_ps(dst.as_mut_ptr(), v) };
+            }
+            for (l, o) in out[g..].iter_mut().take(8).enumerate() {
+                let a = |k: usize| lanes_out[k][l];
+                *o = (Vec3::new(a(0), a(1), a(2)), Vec3::new(a(3), a(4), a(5)));
+            }
+            g += 8;
         }
     }
 }
