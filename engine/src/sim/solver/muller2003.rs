@@ -32,7 +32,7 @@
 //! density is added before the forces and their push after.
 
 use super::Kick;
-use super::muller2003_simd::{self, SumConsts, SumFields};
+use super::muller2003_simd::{self, Record, SumConsts, SumFields};
 use crate::scene::{FluidParams, Scene};
 use crate::sim::boundary::MullerWalls;
 use crate::sim::kernels::Kernels;
@@ -52,6 +52,9 @@ pub(crate) struct Muller2003 {
     params: ForceParams,
     /// The density the state equation reads when δ > 0, kg/m³; empty otherwise.
     filtered: Vec<f32>,
+    /// The fields the AVX2 force sums read, one 32-byte record per particle (rewritten
+    /// every substep; empty on other levels).
+    records: Vec<Record>,
     /// The walls' and obstacles' boundary particles.
     walls: MullerWalls,
 }
@@ -81,6 +84,7 @@ impl Muller2003 {
         Self {
             params,
             filtered: Vec::new(),
+            records: Vec::new(),
             walls: MullerWalls::new(scene, fluid.spacing, kernels),
         }
     }
@@ -103,9 +107,11 @@ impl Muller2003 {
         (p.stiffness * (rho - p.rest_density)).max(p.pressure_floor)
     }
 
-    /// Bytes of heap the filtered density holds.
+    /// Bytes of heap the filtered density, the AVX2 records and the walls hold.
     pub(crate) fn heap_bytes(&self) -> usize {
-        self.filtered.capacity() * 4 + self.walls.heap_bytes()
+        self.filtered.capacity() * 4
+            + self.records.capacity() * std::mem::size_of::<Record>()
+            + self.walls.heap_bytes()
     }
 
     /// The CFL limit λ h / (v_max + c), seconds, for the largest speed `speed` (m/s), with
@@ -157,6 +163,7 @@ impl Muller2003 {
             lists,
             dt,
             kicked,
+            &mut self.records,
             stop,
         );
         if stop.seen() {
@@ -282,7 +289,8 @@ impl ForceStats {
     }
 }
 
-/// Computes every particle's acceleration and writes `v + a dt` into `v_out` (m/s).
+/// Computes every particle's acceleration and writes `v + a dt` into `v_out` (m/s);
+/// `records` is the AVX2 sums' buffer.
 #[allow(clippy::too_many_arguments)]
 fn force_pass(
     params: &ForceParams,
@@ -293,6 +301,7 @@ fn force_pass(
     lists: &NeighbourLists,
     dt: f32,
     v_out: &mut [Vec3],
+    records: &mut Vec<Record>,
     stop: &StopCheck,
 ) -> ForceStats {
     let f = Fields {
@@ -304,11 +313,17 @@ fn force_pass(
     // Monomorphised so a scene without surface tension or artificial viscosity runs no
     // code for it (and the paper's solver keeps its exact arithmetic).
     let av = params.artificial_viscosity > 0.0;
+    if params.simd == Simd::Avx2 && params.surface_tension.is_none() && !av {
+        muller2003_simd::pack(&f.sum_fields(), records);
+    } else {
+        records.clear();
+    }
+    let records = &records[..];
     match (params.surface_tension, av) {
-        (Some(sigma), true) => run::<true, true>(params, sigma, &f, lists, dt, v_out, stop),
-        (Some(sigma), false) => run::<true, false>(params, sigma, &f, lists, dt, v_out, stop),
-        (None, true) => run::<false, true>(params, 0.0, &f, lists, dt, v_out, stop),
-        (None, false) => run::<false, false>(params, 0.0, &f, lists, dt, v_out, stop),
+        (Some(s), true) => run::<true, true>(params, s, &f, records, lists, dt, v_out, stop),
+        (Some(s), false) => run::<true, false>(params, s, &f, records, lists, dt, v_out, stop),
+        (None, true) => run::<false, true>(params, 0.0, &f, records, lists, dt, v_out, stop),
+        (None, false) => run::<false, false>(params, 0.0, &f, records, lists, dt, v_out, stop),
     }
 }
 
@@ -323,6 +338,18 @@ struct Fields<'a> {
     density: &'a [f32],
     /// Density the state equation reads (filtered when δ > 0), kg/m³.
     eos_density: &'a [f32],
+}
+
+impl Fields<'_> {
+    /// The same arrays as the vector sums take them.
+    fn sum_fields(&self) -> SumFields<'_> {
+        SumFields {
+            positions: self.positions,
+            velocities: self.velocities,
+            density: self.density,
+            eos_density: self.eos_density,
+        }
+    }
 }
 
 /// Scalars of the force pass, copied into one place so the hot loop keeps them in
@@ -430,6 +457,7 @@ impl Sums {
 fn simd_sums<const TENSION: bool, const AV: bool>(
     params: &ForceParams,
     f: &Fields,
+    records: &[Record],
     first: usize,
     list: &ChunkNeighbours,
 ) -> Option<Vec<(Vec3, Vec3)>> {
@@ -442,21 +470,26 @@ fn simd_sums<const TENSION: bool, const AV: bool>(
         rest_density: params.rest_density,
         floor: params.pressure_floor,
     };
-    let fields = SumFields {
-        positions: f.positions,
-        velocities: f.velocities,
-        density: f.density,
-        eos_density: f.eos_density,
-    };
     let mut out = vec![(Vec3::ZERO, Vec3::ZERO); list.offsets.len() - 1];
-    muller2003_simd::chunk_sums(params.simd, &consts, &fields, first, list, &mut out);
+    let fields = f.sum_fields();
+    muller2003_simd::chunk_sums(
+        params.simd,
+        &consts,
+        &fields,
+        records,
+        first,
+        list,
+        &mut out,
+    );
     Some(out)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run<const TENSION: bool, const AV: bool>(
     params: &ForceParams,
     sigma: f32,
     f: &Fields,
+    records: &[Record],
     lists: &NeighbourLists,
     dt: f32,
     v_out: &mut [Vec3],
@@ -489,7 +522,7 @@ fn run<const TENSION: bool, const AV: bool>(
             if stop.at_chunk(c) {
                 return stats;
             }
-            let simd_sums = simd_sums::<TENSION, AV>(params, f, c * CHUNK, list);
+            let simd_sums = simd_sums::<TENSION, AV>(params, f, records, c * CHUNK, list);
             for (kk, vo) in out.iter_mut().enumerate() {
                 let i = c * CHUNK + kk;
                 let (vi, rho_i) = (f.velocities[i], f.density[i]);

@@ -38,17 +38,43 @@ pub(super) struct SumFields<'a> {
     pub(super) eos_density: &'a [f32],
 }
 
+/// One particle's fields as the AVX2 sums read them: x, y, z (m), ρ (kg/m³), vx, vy, vz
+/// (m/s) and the state equation's density (kg/m³), in one aligned 32-byte line so that a
+/// neighbour costs one load (8 of them transposed into 8 lanes) instead of 7 gathers,
+/// which this AMD core runs slowly. Rebuilt before each force pass ([`pack`]).
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+pub(super) struct Record([f32; 8]);
+
+/// Fills `out` with every particle's [`Record`] (in parallel, chunk by chunk).
+pub(super) fn pack(f: &SumFields, out: &mut Vec<Record>) {
+    use rayon::prelude::*;
+    const PART: usize = 4096;
+    out.resize(f.positions.len(), Record::default());
+    out.par_chunks_mut(PART).enumerate().for_each(|(c, out)| {
+        for (k, o) in out.iter_mut().enumerate() {
+            let i = c * PART + k;
+            let (x, v) = (f.positions[i], f.velocities[i]);
+            *o = Record([x.x, x.y, x.z, f.density[i], v.x, v.y, v.z, f.eos_density[i]]);
+        }
+    });
+}
+
 /// For each particle `first + k` of a chunk with lists `list`, the pressure sum
 /// Σ (p_i + p_j)/ρ_j (h − r)² d/r (pairs at r > 0) and the viscosity sum
 /// Σ (v_j − v_i)(h − r)/ρ_j into `out[k]`, as `muller2003`'s scalar loop computes them.
 ///
+/// `records` holds [`pack`]'s records of the fields for [`Simd::Avx2`] (other levels
+/// read the fields).
+///
 /// # Panics
-/// When `level` is [`Simd::Scalar`] or this CPU does not run it, or a list or `out` does
-/// not fit the fields.
+/// When `level` is [`Simd::Scalar`] or this CPU does not run it, when a list or `out` does
+/// not fit the fields, or when the AVX2 level gets fewer records than particles.
 pub(super) fn chunk_sums(
     level: Simd,
     c: &SumConsts,
     f: &SumFields,
+    records: &[Record],
     first: usize,
     list: &ChunkNeighbours,
     out: &mut [(Vec3, Vec3)],
@@ -75,20 +101,23 @@ pub(super) fn chunk_sums(
         unsafe {
             match level {
                 Simd::Avx512 => x86::chunk_sums(c, f, first, list, out),
-                _ => x86::chunk_sums_avx2(c, f, first, list, out),
+                _ => {
+                    assert!(records.len() == n, "one record per particle");
+                    x86::chunk_sums_avx2(c, f, records, first, list, out)
+                }
             }
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (c, f, first, list, out);
+        let _ = (c, f, records, first, list, out);
         unreachable!("no vector level off x86_64");
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{SumConsts, SumFields};
+    use super::{Record, SumConsts, SumFields};
     use crate::sim::neighbours::ChunkNeighbours;
     use glam::Vec3;
     use std::arch::x86_64::*;
@@ -265,17 +294,49 @@ mod x86 {
         }
     }
 
+    /// The 8 records `r` as 8 vectors, field k of record l in lane l of vector k.
+    #[target_feature(enable = "avx2")]
+    fn transpose8(r: [__m256; 8]) -> [__m256; 8] {
+        let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+        let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+        let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+        let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+        let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+        let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+        let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+        let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+        let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+        let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+        let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+        let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+        let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+        let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+        let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+        let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+        [
+            _mm256_permute2f128_ps::<0x20>(s0, s4),
+            _mm256_permute2f128_ps::<0x20>(s1, s5),
+            _mm256_permute2f128_ps::<0x20>(s2, s6),
+            _mm256_permute2f128_ps::<0x20>(s3, s7),
+            _mm256_permute2f128_ps::<0x31>(s0, s4),
+            _mm256_permute2f128_ps::<0x31>(s1, s5),
+            _mm256_permute2f128_ps::<0x31>(s2, s6),
+            _mm256_permute2f128_ps::<0x31>(s3, s7),
+        ]
+    }
+
     /// [`super::chunk_sums`] for AVX2 without its checks: [`chunk_sums`]'s loop on 8
     /// lanes, its masked adds as blends (a blend keeps the sum's bits where a lane is off,
-    /// as a masked add does).
+    /// as a masked add does), each neighbour's fields one [`Record`] load.
     ///
     /// # Safety
-    /// AVX2; the bounds [`super::chunk_sums`] asserts (neighbour indices need none: they
-    /// are clamped to the last particle, which a valid list never exceeds).
+    /// AVX2; the bounds [`super::chunk_sums`] asserts, and one record per particle
+    /// (neighbour indices need no bound: they are clamped to the last record).
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn chunk_sums_avx2(
         c: &SumConsts,
         f: &SumFields,
+        records: &[Record],
         first: usize,
         list: &ChunkNeighbours,
         out: &mut [(Vec3, Vec3)],
@@ -286,14 +347,12 @@ mod x86 {
         let (vrest, vfloor) = (_mm256_set1_ps(c.rest_density), _mm256_set1_ps(c.floor));
         let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let three = _mm256_set1_epi32(3);
-        let last = _mm256_set1_epi32(f.positions.len() as i32 - 1);
-        let eos_is_density = std::ptr::eq(f.eos_density, f.density);
+        let last_record = records.len() - 1;
         // `max_ps` returns its second operand for a NaN, as `f32::max` returns the
         // non-NaN one.
         let pressure =
             |rho: __m256| _mm256_max_ps(_mm256_mul_ps(vk, _mm256_sub_ps(rho, vrest)), vfloor);
         let count = out.len();
-        let idx_ptr = list.indices.as_ptr().cast::<i32>();
         let offsets = list.offsets.as_ptr().cast::<i32>();
         let mut g = 0;
         while g < count {
@@ -309,10 +368,14 @@ mod x86 {
                 )
             };
             let len = _mm256_sub_epi32(end, start);
-            let most = (0..left.min(8))
-                .map(|l| list.offsets[g + l + 1] - list.offsets[g + l])
-                .max()
-                .unwrap_or(0);
+            // Each lane's list as a scalar range too: the neighbour indices are read one
+            // by one to address the records.
+            let mut from = [0u32; 8];
+            let mut until = [0u32; 8];
+            for l in 0..left.min(8) {
+                (from[l], until[l]) = (list.offsets[g + l], list.offsets[g + l + 1]);
+            }
+            let most = (0..8).map(|l| until[l] - from[l]).max().unwrap_or(0);
             let i = _mm256_add_epi32(_mm256_set1_epi32((first + g) as i32), lanes);
             let i3 = _mm256_mullo_epi32(i, three);
             // SAFETY: particles first + g + l of valid lanes exist.
@@ -329,26 +392,20 @@ mod x86 {
             for t in 0..most as i32 {
                 let m_i = _mm256_and_si256(valid_i, _mm256_cmpgt_epi32(len, _mm256_set1_epi32(t)));
                 let m = _mm256_castsi256_ps(m_i);
-                let at = _mm256_add_epi32(start, _mm256_set1_epi32(t));
-                // SAFETY: lane l's entry t < its list length lies within the indices; the
-                // clamp keeps every index a particle's.
-                let ([xj, yj, zj], [vxj, vyj, vzj], rho_j, eos_j) = unsafe {
-                    let j =
-                        _mm256_mask_i32gather_epi32::<4>(_mm256_setzero_si256(), idx_ptr, at, m_i);
-                    let j = _mm256_min_epu32(j, last);
-                    let j3 = _mm256_mullo_epi32(j, three);
-                    (
-                        gather3_avx2(f.positions, m, j3),
-                        gather3_avx2(f.velocities, m, j3),
-                        _mm256_mask_i32gather_ps::<4>(one, f.density.as_ptr(), j, m),
-                        if eos_is_density {
-                            zero
-                        } else {
-                            _mm256_mask_i32gather_ps::<4>(zero, f.eos_density.as_ptr(), j, m)
-                        },
-                    )
-                };
-                let eos_j = if eos_is_density { rho_j } else { eos_j };
+                // A lane past its list reads record 0 (any record would do): its terms are
+                // blended away.
+                let rec = std::array::from_fn(|l| {
+                    let at = from[l] + t as u32;
+                    let j = if at < until[l] {
+                        list.indices[at as usize] as usize
+                    } else {
+                        0
+                    };
+                    let j = j.min(last_record);
+                    // SAFETY: j < records.len(); a record is 32-byte aligned.
+                    unsafe { _mm256_load_ps(records.as_ptr().add(j).cast::<f32>()) }
+                });
+                let [xj, yj, zj, rho_j, vxj, vyj, vzj, eos_j] = transpose8(rec);
                 let (dx, dy, dz) = (
                     _mm256_sub_ps(xi, xj),
                     _mm256_sub_ps(yi, yj),
