@@ -30,10 +30,14 @@ fn tank(method: &str, (lx, ly): (f32, f32), s: f32, fluid: serde_json::Value) ->
     // into the wall's kernel (docs/validation.md, "Hydrostatics"), and the goal these
     // tests state is the one the mirrors come closer to.
     let solver = match method {
-        "dfsph" => serde_json::json!({ "method": method, "walls": "mirror" }),
+        "dfsph" => serde_json::json!({
+            "method": method, "walls": "mirror", "free_surface": "completed"
+        }),
         _ => serde_json::json!({ "method": method }),
     };
+    let fill = if method == "dfsph" { "fcc" } else { "cubic" };
     scene(serde_json::json!({
+        "fill": fill,
         "domain": { "min": [0.0, 0.0, 0.0], "max": [lx, ly, 0.15] },
         "gravity": [0.0, 0.0, -G],
         "fluid": f,
@@ -56,9 +60,11 @@ fn run(sim: &mut Simulation, seconds: f64) -> f64 {
 }
 
 /// Mean density (kg/m³), mean height (m) and count of the particles in each horizontal
-/// layer of thickness s, bottom up, a kernel radius away from the side walls.
+/// layer of the fill lattice's vertical step (s for the cubic fill), bottom up, a kernel
+/// radius away from the side walls.
 fn layers(sim: &Simulation) -> Vec<(f64, f64, usize)> {
-    let (s, h) = (sim.fluid().spacing as f64, sim.fluid().kernel_radius as f64);
+    let s = sim.fluid().lattice.pitch[2] as f64;
+    let h = sim.fluid().kernel_radius as f64;
     let d = &sim.scene().domain;
     let (lx, ly) = (d.max[0] as f64, d.max[1] as f64);
     let p = sim.particles();
@@ -285,9 +291,12 @@ fn dfsph_weightless_ball_keeps_its_volume() {
     assert_ball_keeps_its_volume(ball("dfsph", serde_json::json!({ "viscosity": 0.01 })));
 }
 
-/// Issue 14, item 4c (open). `dfsph`: the settled depth within 0.5 % of N s³ / A, every
-/// particle deeper than 2h within 0.1 % of ρ0, and v_rms under 1 mm/s at 2 s.
-fn dfsph_tank(s: f32) {
+/// The settled `dfsph` tank (0.2 × 0.1 m, 0.1 m of water at spacing `s`, μ = 0.01 Pa·s,
+/// 2 s) on the face-centred fill with mirror walls and the completed free surface:
+/// (depth / (N s³/A) − 1, the worst |ρ/ρ0 − 1| of the particles deeper than 2h, v_rms
+/// in m/s at 2 s). The depth is the top layer's mean height plus half the lattice's
+/// vertical step, checked against the analytic N s³/A; the densities against ρ0.
+fn dfsph_tank(s: f32) -> (f64, f64, f64) {
     let mut sim = Simulation::from_scene(
         &tank(
             "dfsph",
@@ -303,8 +312,8 @@ fn dfsph_tank(s: f32) {
     let n = p.len() as f64;
     let expected = n * (s as f64).powi(3) / (0.2 * 0.1);
     let prof = layers(&sim);
-    // The depth: the top layer's mean height plus half a spacing.
-    let depth = prof.last().unwrap().1 + 0.5 * s as f64;
+    // The depth: the top layer's mean height plus half the lattice's layer step.
+    let depth = prof.last().unwrap().1 + 0.5 * sim.fluid().lattice.pitch[2] as f64;
     let h = sim.fluid().kernel_radius as f64;
     let rho0 = sim.fluid().rest_density as f64;
     let worst = p
@@ -314,20 +323,25 @@ fn dfsph_tank(s: f32) {
         .filter(|(x, _)| (x.z as f64) < depth - 2.0 * h)
         .map(|(_, &r)| (r as f64 / rho0 - 1.0).abs())
         .fold(0.0, f64::max);
+    let err = depth / expected - 1.0;
     if print() {
         println!(
             "s {s}: depth {depth:.5} vs {expected:.5} ({:+.2} %), worst deep density {:.3} %, v_rms {v_rms:.5}",
-            100.0 * (depth / expected - 1.0),
+            100.0 * err,
             100.0 * worst
         );
         for (rho, z, c) in &prof {
             println!("z {z:.4}  rho {rho:.2}  n {c}");
         }
     }
-    assert!(
-        (depth / expected - 1.0).abs() < 0.005,
-        "depth {depth:.5} m vs N s³/A = {expected:.5} m"
-    );
+    (err, worst, v_rms)
+}
+
+/// Issue 14, item 4c: the depth within 0.5 % of N s³/A, every particle deeper than 2h
+/// within 0.1 % of ρ0, and v_rms under 1 mm/s at 2 s.
+fn assert_dfsph_tank_meets_the_goal(s: f32) {
+    let (err, worst, v_rms) = dfsph_tank(s);
+    assert!(err.abs() < 0.005, "depth {:+.2} % off N s³/A", 100.0 * err);
     assert!(
         worst < 0.001,
         "a deep particle is {:.3} % off ρ0",
@@ -336,14 +350,24 @@ fn dfsph_tank(s: f32) {
     assert!(v_rms < 1e-3, "v_rms {v_rms:.5} m/s at 2 s");
 }
 
+/// The part of item 4c that is met: on the face-centred fill with the completed free
+/// surface the settled depth is within 0.5 % of N s³/A at 1 cm (the cubic fill with the
+/// plain clamped surface lost 1.98 %, nearly all of it in the top layers).
 #[test]
-#[ignore = "fails today (issue 14, 4c open; mirror walls: depth −1.98 %, a deep particle 0.43 % off ρ0, v_rms 0.025 m/s at 2 s); not in CI yet"]
-fn dfsph_settled_tank_keeps_its_depth_at_1cm() {
-    dfsph_tank(0.01);
+#[ignore = "2 s of a 2,000-particle tank (about 20 s): CI runs it by name"]
+fn dfsph_settled_tank_on_the_fcc_fill_keeps_its_depth_within_half_a_percent_at_1cm() {
+    let (err, _, _) = dfsph_tank(0.01);
+    assert!(err.abs() < 0.005, "depth {:+.2} % off N s³/A", 100.0 * err);
 }
 
 #[test]
-#[ignore = "fails today (issue 14, 4c open; mirror walls: depth −1.27 %, a deep particle 0.57 % off ρ0, v_rms 0.019 m/s at 2 s); 16,000 particles, minutes; not in CI yet"]
+#[ignore = "fails today (issue 14, 4c open; fcc fill, mirror walls, completed surface: depth +0.07 %, met; a deep particle 0.51 % off ρ0, v_rms 0.018 m/s at 2 s); not in CI"]
+fn dfsph_settled_tank_keeps_its_depth_at_1cm() {
+    assert_dfsph_tank_meets_the_goal(0.01);
+}
+
+#[test]
+#[ignore = "fails today (issue 14, 4c open; see docs/validation.md, Hydrostatics); 16,000 particles, minutes; not in CI"]
 fn dfsph_settled_tank_keeps_its_depth_at_5mm() {
-    dfsph_tank(0.005);
+    assert_dfsph_tank_meets_the_goal(0.005);
 }

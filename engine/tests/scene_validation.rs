@@ -92,6 +92,14 @@ fn invalid_scenes_are_refused_naming_the_field() {
         ("solver.max_substeps", json!(0), "solver.max_substeps"),
         ("solver.method", json!("sph2000"), "solver.method"),
         ("solver.walls", json!("ghost"), "solver.walls"),
+        ("fill", json!("hcp"), "fill"),
+        ("solver.free_surface", json!("open"), "solver.free_surface"),
+        // The base scene runs `muller2003`, whose surface is not `dfsph`'s solve.
+        (
+            "solver.free_surface",
+            json!("completed"),
+            "solver.free_surface",
+        ),
         // The base scene runs `muller2003`, which has no mirror walls.
         ("solver.walls", json!("mirror"), "solver.walls"),
         ("blocks.0.max", json!([1.2, 0.2, 0.2]), "blocks[0]"),
@@ -248,6 +256,48 @@ fn mirror_walls_are_dfsph_s_and_muller2003_refuses_them_saying_so() {
     }
     let scene = Scene::from_json(&base().to_string()).unwrap();
     assert_eq!(scene.solver.walls.name(), "akinci2012");
+}
+
+/// `fill: "fcc"` puts the face-centred lattice at number density 1/s³ (N s³ is the
+/// block's volume within a layer), every particle at least the close packing's nearest
+/// distance 2^(1/6) s from every other, the grid fitted to the domain across x and y;
+/// leaving it out is the cubic lattice of before.
+#[test]
+fn the_fcc_fill_keeps_the_number_density_and_the_close_packing() {
+    let mut doc = base();
+    doc["solver"] = json!({ "method": "dfsph", "free_surface": "completed" });
+    doc["fill"] = json!("fcc");
+    let scene = Scene::from_json(&doc.to_string()).unwrap();
+    let v = validate(&scene, &Limits::default()).unwrap();
+    let s = v.fluid.spacing as f64;
+    let grid = v.fluid.lattice;
+    assert!((grid.cell_volume() / s.powi(3) - 1.0).abs() < 1e-5);
+    for a in 0..2 {
+        let steps = (scene.domain.max[a] - scene.domain.min[a]) / grid.pitch[a];
+        assert!((steps - steps.round()).abs() < 1e-3, "axis {a}: {steps}");
+    }
+    let (x, _) = toonwater_engine::scene::fill(&v);
+    assert_eq!(x.len(), v.initial_particles);
+    // A 0.2 m cube: N s³ within one layer step (of 0.2² m²) of 0.2³ m³.
+    let volume = x.len() as f64 * s.powi(3);
+    let layer = 0.04 * grid.pitch[2] as f64;
+    assert!((volume - 0.008).abs() < layer, "{volume} m³");
+    let nearest = 2f64.powf(1.0 / 6.0) * s;
+    let mut closest = f64::INFINITY;
+    for (i, a) in x.iter().enumerate().step_by(7) {
+        for b in &x[i + 1..] {
+            closest = closest.min(a.distance(*b) as f64);
+        }
+    }
+    assert!(
+        (closest / nearest - 1.0).abs() < 0.03,
+        "{closest} vs {nearest}"
+    );
+    let plain = validate(
+        &Scene::from_json(&base().to_string()).unwrap(),
+        &Limits::default(),
+    );
+    assert_eq!(plain.unwrap().fluid.lattice.pitch, [0.02; 3]);
 }
 
 #[test]

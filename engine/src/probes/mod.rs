@@ -90,7 +90,7 @@ impl Probes {
             substeps: 0,
             series: ProbeSeries::new(&scene.probes),
             kernel,
-            lattice_sum: kernel.lattice_sum(f.spacing),
+            lattice_sum: kernel.fill_sum(&f.lattice),
             front_neighbours: front::min_neighbours(f.expected_neighbours()),
             scratch: Vec::new(),
         }))

@@ -77,7 +77,8 @@ fn shapes(scene: &Scene) -> Vec<(String, Shape, [f32; 3])> {
     blocks.chain(balls).collect()
 }
 
-/// Lattice indices k along one axis whose points dmin + (k + ½) s lie in [lo, hi].
+/// Grid indices k along one axis whose points dmin + (k + ½) s lie in [lo, hi], for the
+/// grid step `s` on that axis.
 fn k_range(dmin: f32, lo: f32, hi: f32, s: f64) -> std::ops::Range<i64> {
     let a = ((lo - dmin) as f64 / s - 0.5).ceil() as i64;
     let b = ((hi - dmin) as f64 / s - 0.5).floor() as i64 + 1;
@@ -112,6 +113,8 @@ fn for_each_point(
     mut visit: impl FnMut(&str, Vec3, Vec3) -> ControlFlow<()>,
 ) -> Result<(), SceneError> {
     let s = fluid.spacing as f64;
+    let grid = &fluid.lattice;
+    let pitch = grid.pitch.map(|p| p as f64);
     let dmin = scene.domain.min;
     let shapes = shapes(scene);
     for (i, (field, shape, velocity)) in shapes.iter().enumerate() {
@@ -124,12 +127,17 @@ fn for_each_point(
             });
         }
         let (lo, hi) = shape.bounds();
-        let r: Vec<_> = (0..3).map(|a| k_range(dmin[a], lo[a], hi[a], s)).collect();
+        let r: Vec<_> = (0..3)
+            .map(|a| k_range(dmin[a], lo[a], hi[a], pitch[a]))
+            .collect();
         for kz in r[2].clone() {
             for ky in r[1].clone() {
                 for kx in r[0].clone() {
                     let k = [kx, ky, kz];
-                    let p = [0, 1, 2].map(|a| dmin[a] as f64 + (k[a] as f64 + 0.5) * s);
+                    if !grid.holds(k) {
+                        continue;
+                    }
+                    let p = [0, 1, 2].map(|a| dmin[a] as f64 + (k[a] as f64 + 0.5) * pitch[a]);
                     if !shape.contains(p) || shapes[..i].iter().any(|(_, o, _)| o.contains(p)) {
                         continue;
                     }

@@ -27,10 +27,11 @@ pub use presets::{
 pub use quality::{QualitySettings, apply_quality};
 pub use ramp::RampPlanes;
 pub use schema::{
-    Block, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Domain, Emitter, Fluid,
-    FluidSphere, Motion, Obstacle, Probe, Quality, Scene, Solver, SolverMethod, WallModel,
+    Block, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Domain, Emitter, FillLattice,
+    Fluid, FluidSphere, FreeSurface, Motion, Obstacle, Probe, Quality, Scene, Solver, SolverMethod,
+    WallModel,
 };
-pub use valid::{FluidParams, Limits, ValidScene};
+pub use valid::{FillGrid, FluidParams, Limits, ValidScene};
 pub use validate::{
     MAX_EMITTERS, MAX_FRAME_DT, MAX_ITERATIONS, MAX_MOTION_TIME, MAX_OBSTACLE_SPEED, MAX_OBSTACLES,
     MAX_PROBE_NAME, MAX_PROBES, MAX_SHAPES, MAX_SUBSTEPS, MAX_TOLERANCE, MIN_TOLERANCE,

@@ -41,6 +41,9 @@ pub struct Scene {
     /// Lattice jitter as a fraction of the particle spacing, in [0, 0.5). Default 0.
     #[serde(default)]
     pub jitter: f32,
+    /// The lattice blocks and spheres are filled on (see [`FillLattice`]). Default `cubic`.
+    #[serde(default, skip_serializing_if = "FillLattice::is_cubic")]
+    pub fill: FillLattice,
     /// A named quality preset (`draft`, `preview`, `final`): when given it sets the particle
     /// spacing, kernel ratio, CFL factor and solver tolerance (see [`Quality`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -245,6 +248,45 @@ pub struct Solver {
     /// `akinci2012`; `muller2003` refuses `mirror`.
     #[serde(default)]
     pub walls: WallModel,
+    /// `dfsph`: what a particle whose kernel a free surface cuts is held to (see
+    /// [`FreeSurface`]). Default `clamped`; `muller2003` refuses `completed`.
+    #[serde(default, skip_serializing_if = "FreeSurface::is_clamped")]
+    pub free_surface: FreeSurface,
+}
+
+/// How `dfsph`'s constant-density solve treats particles near a free surface, whose
+/// kernel sum misses the fluid that is not there.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FreeSurface {
+    /// Every particle is held to ρ ≤ ρ0 and nothing more (κ ≥ 0): a particle reading
+    /// less, as one under a free surface does, has no pressure of its own, so the layers
+    /// under a resting surface press together until their cut sums read ρ0
+    /// (docs/validation.md, "Hydrostatics"). What every published figure used.
+    #[default]
+    #[serde(rename = "clamped")]
+    Clamped,
+    /// A particle is held to ρ ≤ ρ0 C, C the share of a full kernel that the fluid fills
+    /// when a flat surface cuts it as far away as the particle's colour gradient
+    /// |Σ_j (m/ρ0) ∇W_ij| says (1 in the bulk, ½ on the surface itself): fluid of
+    /// uniform density under a surface reads ρ0 C, so the surface layers keep their
+    /// spacing instead of pressing together.
+    #[serde(rename = "completed")]
+    Completed,
+}
+
+impl FreeSurface {
+    /// The name as written in scenes: `clamped` or `completed`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FreeSurface::Clamped => "clamped",
+            FreeSurface::Completed => "completed",
+        }
+    }
+
+    /// Whether this is the default, `clamped`.
+    pub fn is_clamped(&self) -> bool {
+        *self == FreeSurface::Clamped
+    }
 }
 
 /// How `dfsph` models the domain box's walls (obstacles always use Akinci et al. 2012
@@ -271,6 +313,40 @@ impl WallModel {
             WallModel::Akinci2012 => "akinci2012",
             WallModel::Mirror => "mirror",
         }
+    }
+}
+
+/// The lattice the fluid shapes are filled on, at number density 1/s³ for spacing s
+/// either way, so N s³ is the filled volume.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FillLattice {
+    /// Simple cubic, spacing s, half a spacing inside the domain's lower corner. What
+    /// every preset and published figure uses.
+    #[default]
+    #[serde(rename = "cubic")]
+    Cubic,
+    /// Face-centred cubic: the points of a grid of pitch ≈ s / 2^(1/3) whose indices sum
+    /// to an even number, the pitch fitted to whole steps across the domain in x and y
+    /// and set in z to keep 1/s³. A close packing, which a fluid at rest under gravity
+    /// keeps where the simple cubic lattice slides and repacks (docs/validation.md,
+    /// "Hydrostatics"). Meant with `dfsph`'s `solver.walls: "mirror"`: Akinci et al.
+    /// 2012's wall points stay on the cubic lattice.
+    #[serde(rename = "fcc")]
+    Fcc,
+}
+
+impl FillLattice {
+    /// The name as written in scenes: `cubic` or `fcc`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FillLattice::Cubic => "cubic",
+            FillLattice::Fcc => "fcc",
+        }
+    }
+
+    /// Whether this is the default, simple cubic lattice.
+    pub fn is_cubic(&self) -> bool {
+        *self == FillLattice::Cubic
     }
 }
 
@@ -448,6 +524,7 @@ impl Default for Solver {
             divergence_tolerance: default_tolerance(),
             max_iterations: default_max_iterations(),
             walls: WallModel::default(),
+            free_surface: FreeSurface::default(),
         }
     }
 }

@@ -5,10 +5,10 @@ use super::error::{Problem, SceneError};
 use super::lattice;
 use super::quality::apply_quality;
 use super::schema::{
-    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Emitter, Motion, Obstacle, Probe,
-    Scene, SolverMethod, WallModel,
+    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Emitter, FillLattice, FreeSurface,
+    Motion, Obstacle, Probe, Scene, SolverMethod, WallModel,
 };
-use super::valid::{FluidParams, Limits, ValidScene};
+use super::valid::{FillGrid, FluidParams, Limits, ValidScene};
 
 /// Fewest and most neighbours (within h, self included) a lattice particle may expect.
 pub const NEIGHBOUR_RANGE: (f32, f32) = (10.0, 200.0);
@@ -221,6 +221,13 @@ fn resolve_fluid(scene: &Scene) -> Result<FluidParams, SceneError> {
             "fluid.density_diffusion",
             f.density_diffusion.unwrap_or(DEFAULT_DENSITY_DIFFUSION),
         )?,
+        lattice: match scene.fill {
+            FillLattice::Cubic => FillGrid::cubic(spacing),
+            FillLattice::Fcc => FillGrid::fcc(
+                spacing,
+                [0, 1, 2].map(|a| scene.domain.max[a] - scene.domain.min[a]),
+            ),
+        },
     };
     let n = params.expected_neighbours();
     let (lo, hi) = NEIGHBOUR_RANGE;
@@ -292,6 +299,15 @@ fn check_solver(scene: &Scene) -> Result<(), SceneError> {
                 },
             ));
         }
+    }
+    if s.free_surface == FreeSurface::Completed && s.method != SolverMethod::Dfsph {
+        return Err(SceneError::invalid(
+            "solver.free_surface",
+            Problem::OnlyForMethod {
+                value: s.free_surface.name(),
+                only: "dfsph",
+            },
+        ));
     }
     if s.walls == WallModel::Mirror && s.method != SolverMethod::Dfsph {
         return Err(SceneError::invalid(

@@ -104,6 +104,22 @@ impl Kernels {
         -self.poly6_grad_coef * (self.h2 - r2) * (3.0 * self.h2 - 7.0 * r2)
     }
 
+    /// What a particle inside the resting fill lattice reads as ρ/ρ0 with poly6 and mass
+    /// ρ0 s³ (for `cubic`, [`Self::poly6_lattice_sum`]).
+    pub(crate) fn poly6_fill_sum(&self, grid: &crate::scene::FillGrid) -> f32 {
+        match grid.kind {
+            crate::scene::FillLattice::Cubic => self.poly6_lattice_sum(grid.pitch[0]),
+            crate::scene::FillLattice::Fcc => {
+                let sum: f64 = grid
+                    .offsets_within(self.h)
+                    .iter()
+                    .map(|d| poly6_cube(self.h2 - d.length_squared()) as f64)
+                    .sum();
+                (sum * self.poly6_coef as f64 * grid.cell_volume()) as f32
+            }
+        }
+    }
+
     /// s³ Σ W_poly6(|k| s) over the integer lattice of spacing `s` (metres): what a particle
     /// inside a resting lattice reads as ρ/ρ0 with mass ρ0 s³ (≈0.96 at h = 1.68 s, ≈1.01
     /// at h = 2 s).

@@ -62,7 +62,7 @@ impl Muller2003 {
         let kernels = Kernels::new(fluid.kernel_radius);
         let params = ForceParams {
             kernels,
-            mass: fluid.mass / kernels.poly6_lattice_sum(fluid.spacing),
+            mass: fluid.mass / kernels.poly6_fill_sum(&fluid.lattice),
             rest_density: fluid.rest_density,
             stiffness: fluid.stiffness,
             viscosity: fluid.viscosity,

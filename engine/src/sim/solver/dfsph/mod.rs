@@ -47,9 +47,10 @@
 mod solve;
 
 use super::Kick;
+use crate::scene::FreeSurface;
 use crate::scene::{FluidParams, Scene, WallModel};
 use crate::sim::boundary::{Akinci2012, BoundaryModel, MirrorWalls};
-use crate::sim::cubic::CubicKernel;
+use crate::sim::cubic::{CubicKernel, SurfaceCompletion};
 use crate::sim::kernels::Kernels;
 use crate::sim::neighbours::{CHUNK, NeighbourLists};
 use crate::sim::particles::Particles;
@@ -95,6 +96,9 @@ struct DfsphParams {
     /// particle gets no pressure (the collision pass and its neighbours' pressures still
     /// act on it).
     min_factor: f32,
+    /// `solver.free_surface: "completed"`: the kernel's completeness under a flat
+    /// surface, which sets each particle's density bound ρ0 C; none: ρ0 for all.
+    completion: Option<SurfaceCompletion>,
 }
 
 /// What one substep's solves did.
@@ -147,6 +151,9 @@ pub(crate) struct Dfsph {
     mirror_terms: Vec<MirrorChunk>,
     /// 1 / D_i, m⁸/kg² (0 for a particle with nothing around it).
     inv_d: Vec<f32>,
+    /// The density each particle's constant-density solve holds it to, kg/m³: ρ0 C_i
+    /// with `completion`, else empty (ρ0 for all).
+    target: Vec<f32>,
     /// Σ_b m ∇W_ib over the boundary points plus (mirror walls) m (I − R) ∇W of the
     /// particle's own images across the walls, kg/m⁴.
     wall_grad: Vec<Vec3>,
@@ -175,18 +182,22 @@ impl Dfsph {
     pub(crate) fn for_scene(scene: &Scene, fluid: &FluidParams, gravity: Vec3) -> Self {
         let kernel = CubicKernel::new(fluid.kernel_radius);
         let s = &scene.solver;
-        let mass = fluid.mass / kernel.lattice_sum(fluid.spacing);
+        let mass = fluid.mass / kernel.fill_sum(&fluid.lattice);
         let params = DfsphParams {
             kernel,
             visc: Kernels::new(fluid.kernel_radius),
             mass,
-            min_factor: 0.01 * mass * mass * kernel.lattice_grad_sq(fluid.spacing),
+            min_factor: 0.01 * mass * mass * kernel.fill_grad_sq(&fluid.lattice),
             rest_density: fluid.rest_density,
             viscosity: fluid.viscosity,
             gravity,
             tolerance: s.tolerance,
             divergence_tolerance: s.divergence_tolerance,
             max_iterations: s.max_iterations,
+            completion: match s.free_surface {
+                FreeSurface::Clamped => None,
+                FreeSurface::Completed => Some(SurfaceCompletion::new(&kernel, &fluid.lattice)),
+            },
         };
         let (min, max) = (
             Vec3::from_array(scene.domain.min),
@@ -210,6 +221,7 @@ impl Dfsph {
             mirror,
             mirror_terms: Vec::new(),
             inv_d: Vec::new(),
+            target: Vec::new(),
             wall_grad: Vec::new(),
             wall_rate: Vec::new(),
             kr: Vec::new(),
@@ -299,6 +311,7 @@ impl Dfsph {
         4 * (self.inv_d.capacity()
             + self.wall_rate.capacity()
             + self.kr.capacity()
+            + self.target.capacity()
             + self.warm_density.capacity()
             + self.warm_divergence.capacity()
             + self.held.iter().map(Vec::capacity).sum::<usize>())
@@ -401,6 +414,14 @@ impl Dfsph {
     ) {
         let n = x.len();
         self.inv_d.resize(n, 0.0);
+        self.target.resize(
+            if self.params.completion.is_some() {
+                n
+            } else {
+                0
+            },
+            0.0,
+        );
         self.wall_grad.resize(n, Vec3::ZERO);
         self.wall_rate
             .resize(if self.walls.has_moving() { n } else { 0 }, 0.0);
@@ -418,17 +439,25 @@ impl Dfsph {
         } else {
             self.wall_rate.chunks_mut(CHUNK).collect()
         };
+        let target_chunks: Vec<&mut [f32]> = if self.target.is_empty() {
+            (0..n.div_ceil(CHUNK))
+                .map(|_| <&mut [f32]>::default())
+                .collect()
+        } else {
+            self.target.chunks_mut(CHUNK).collect()
+        };
         density
             .par_chunks_mut(CHUNK)
             .zip(self.inv_d.par_chunks_mut(CHUNK))
             .zip(self.wall_grad.par_chunks_mut(CHUNK))
             .zip(rate_chunks.into_par_iter())
+            .zip(target_chunks.into_par_iter())
             .zip(self.grads.par_iter_mut())
             .zip(self.mirror_terms.par_iter_mut())
             .zip(lists.chunks.par_iter())
             .enumerate()
             .for_each(
-                |(c, ((((((rho, inv_d), wg), rates), grads), images), list))| {
+                |(c, (((((((rho, inv_d), wg), rates), targets), grads), images), list))| {
                     if stop.at_chunk(c) {
                         return;
                     }
@@ -466,6 +495,14 @@ impl Dfsph {
                         images.offsets.push(images.terms.len() as u32);
                         let (w_own, g_own) = mirror.own(xi, refl);
                         let (w_wall, grad_wall, rate) = walls.at(xi);
+                        if let (Some(t), Some(completion)) = (targets.get_mut(k), &p.completion) {
+                            // The colour gradient Σ (m/ρ0) ∇W of the still field: an own
+                            // image counts as a still point there (half of g_own, which
+                            // is the gradient of one that moves with the particle).
+                            let colour = g_sum + (grad_wall + 0.5 * g_own) * p.mass;
+                            let g_h = colour.length() * p.kernel.h / p.rest_density;
+                            *t = p.rest_density * completion.completeness(g_h);
+                        }
                         let (w_wall, grad_wall) = (w_wall + w_own, grad_wall + g_own);
                         let gw = grad_wall * p.mass;
                         rho[k] = p.mass * (w_sum + w_wall);

@@ -49,6 +49,7 @@ impl Dfsph {
             density,
             lists,
             &self.inv_d,
+            &self.target,
             &self.wall_grad,
             &self.wall_rate,
             dt,
@@ -75,6 +76,7 @@ impl Dfsph {
                 density,
                 lists,
                 &self.inv_d,
+                &self.target,
                 &self.wall_grad,
                 &self.wall_rate,
                 dt,
@@ -125,7 +127,8 @@ fn density_rate(
 }
 
 /// Writes κ_i/ρ_i for the next velocity update into `kr` and returns the mean error the
-/// solve is measured by.
+/// solve is measured by; the density solve holds particle i to `target[i]` (ρ0 where
+/// `target` is empty).
 #[allow(clippy::too_many_arguments)]
 fn residual(
     p: &DfsphParams,
@@ -136,6 +139,7 @@ fn residual(
     density: &[f32],
     lists: &NeighbourLists,
     inv_d: &[f32],
+    target: &[f32],
     wall_grad: &[Vec3],
     wall_rate: &[f32],
     dt: f32,
@@ -167,7 +171,8 @@ fn residual(
                         (e * dt, e * inv_d[i] / dt)
                     }
                     Solve::Density => {
-                        let e = (density[i] + dt * rate - rho0).max(0.0);
+                        let bound = target.get(i).copied().unwrap_or(rho0);
+                        let e = (density[i] + dt * rate - bound).max(0.0);
                         (e, e * inv_d[i] / (dt * dt))
                     }
                 };
