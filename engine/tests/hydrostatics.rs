@@ -3,10 +3,10 @@
 //! the settled depth, and a weightless ball that keeps its volume.
 //!
 //! Seconds of simulation each, so all are ignored by default; CI runs the passing ones by
-//! name (the `dfsph` tank tests fail today and say so).
+//! name (the `dfsph` tank tests of the whole goal fail today and say so).
 //! `TOONWATER_PRINT=1` prints the profiles they check.
 
-use toonwater_engine::scene::{Limits, Scene};
+use toonwater_engine::scene::{FillLattice, FreeSurface, Limits, Scene};
 use toonwater_engine::sim::Simulation;
 
 const G: f64 = 9.81;
@@ -30,14 +30,10 @@ fn tank(method: &str, (lx, ly): (f32, f32), s: f32, fluid: serde_json::Value) ->
     // into the wall's kernel (docs/validation.md, "Hydrostatics"), and the goal these
     // tests state is the one the mirrors come closer to.
     let solver = match method {
-        "dfsph" => serde_json::json!({
-            "method": method, "walls": "mirror", "free_surface": "completed"
-        }),
+        "dfsph" => serde_json::json!({ "method": method, "walls": "mirror" }),
         _ => serde_json::json!({ "method": method }),
     };
-    let fill = if method == "dfsph" { "fcc" } else { "cubic" };
     scene(serde_json::json!({
-        "fill": fill,
         "domain": { "min": [0.0, 0.0, 0.0], "max": [lx, ly, 0.15] },
         "gravity": [0.0, 0.0, -G],
         "fluid": f,
@@ -292,21 +288,25 @@ fn dfsph_weightless_ball_keeps_its_volume() {
 }
 
 /// The settled `dfsph` tank (0.2 × 0.1 m, 0.1 m of water at spacing `s`, μ = 0.01 Pa·s,
-/// 2 s) on the face-centred fill with mirror walls and the completed free surface:
+/// 2 s) on the cubic fill with mirror walls and the completed free surface:
 /// (depth / (N s³/A) − 1, the worst |ρ/ρ0 − 1| of the particles deeper than 2h, v_rms
 /// in m/s at 2 s). The depth is the top layer's mean height plus half the lattice's
 /// vertical step, checked against the analytic N s³/A; the densities against ρ0.
 fn dfsph_tank(s: f32) -> (f64, f64, f64) {
-    let mut sim = Simulation::from_scene(
-        &tank(
-            "dfsph",
-            (0.2, 0.1),
-            s,
-            serde_json::json!({ "viscosity": 0.01 }),
-        ),
-        &Limits::default(),
-    )
-    .unwrap();
+    dfsph_tank_with(s, FillLattice::Cubic, FreeSurface::Completed)
+}
+
+/// [`dfsph_tank`] on the fill `fill` with the free surface `surface`.
+fn dfsph_tank_with(s: f32, fill: FillLattice, surface: FreeSurface) -> (f64, f64, f64) {
+    let mut scene = tank(
+        "dfsph",
+        (0.2, 0.1),
+        s,
+        serde_json::json!({ "viscosity": 0.01 }),
+    );
+    scene.fill = fill;
+    scene.solver.free_surface = surface;
+    let mut sim = Simulation::from_scene(&scene, &Limits::default()).unwrap();
     let v_rms = run(&mut sim, 2.0);
     let p = sim.particles();
     let n = p.len() as f64;
@@ -326,7 +326,9 @@ fn dfsph_tank(s: f32) -> (f64, f64, f64) {
     let err = depth / expected - 1.0;
     if print() {
         println!(
-            "s {s}: depth {depth:.5} vs {expected:.5} ({:+.2} %), worst deep density {:.3} %, v_rms {v_rms:.5}",
+            "s {s}, {} fill, {} surface: depth {depth:.5} vs {expected:.5} ({:+.2} %), worst deep density {:.3} %, v_rms {v_rms:.5}",
+            fill.name(),
+            surface.name(),
             100.0 * err,
             100.0 * worst
         );
@@ -350,24 +352,46 @@ fn assert_dfsph_tank_meets_the_goal(s: f32) {
     assert!(v_rms < 1e-3, "v_rms {v_rms:.5} m/s at 2 s");
 }
 
-/// The part of item 4c that is met: on the face-centred fill with the completed free
-/// surface the settled depth is within 0.5 % of N s³/A at 1 cm (the cubic fill with the
-/// plain clamped surface lost 1.98 %, nearly all of it in the top layers).
+/// The part of item 4c that is met: with the completed free surface the settled depth is
+/// within 0.5 % of N s³/A at 1 cm (the clamped surface lost 1.98 %, nearly all of it in
+/// the top layers).
 #[test]
 #[ignore = "2 s of a 2,000-particle tank (about 20 s): CI runs it by name"]
-fn dfsph_settled_tank_on_the_fcc_fill_keeps_its_depth_within_half_a_percent_at_1cm() {
+fn dfsph_settled_tank_keeps_its_depth_within_half_a_percent_at_1cm() {
     let (err, _, _) = dfsph_tank(0.01);
     assert!(err.abs() < 0.005, "depth {:+.2} % off N s³/A", 100.0 * err);
 }
 
+/// Where the depth goes: on either fill the clamped surface loses more than 1 % of
+/// N s³/A (the layers under the surface press together) and the completed one keeps it
+/// within 0.5 % (1 cm, 2 s each).
 #[test]
-#[ignore = "fails today (issue 14, 4c open; fcc fill, mirror walls, completed surface: depth +0.07 %, met; a deep particle 0.51 % off ρ0, v_rms 0.018 m/s at 2 s); not in CI"]
+#[ignore = "4 × 2 s of a 2,000-particle tank (about 90 s): CI runs it by name"]
+fn dfsph_settled_tank_loses_its_depth_under_a_clamped_surface_on_either_fill() {
+    for fill in [FillLattice::Cubic, FillLattice::Fcc] {
+        let (clamped, _, _) = dfsph_tank_with(0.01, fill, FreeSurface::Clamped);
+        let (completed, _, _) = dfsph_tank_with(0.01, fill, FreeSurface::Completed);
+        assert!(
+            clamped < -0.01,
+            "{fill:?} clamped: {:+.2} %",
+            100.0 * clamped
+        );
+        assert!(
+            completed.abs() < 0.005,
+            "{fill:?} completed: {:+.2} %",
+            100.0 * completed
+        );
+    }
+}
+
+#[test]
+#[ignore = "fails today (issue 14, 4c open; mirror walls, completed surface: depth −0.31 %, met; a deep particle 0.42 % off ρ0, v_rms 0.027 m/s at 2 s); not in CI"]
 fn dfsph_settled_tank_keeps_its_depth_at_1cm() {
     assert_dfsph_tank_meets_the_goal(0.01);
 }
 
 #[test]
-#[ignore = "fails today (issue 14, 4c open; see docs/validation.md, Hydrostatics); 16,000 particles, minutes; not in CI"]
+#[ignore = "fails today (issue 14, 4c open; mirror walls, completed surface: depth −0.27 %, met; a deep particle 0.49 % off ρ0, v_rms 0.018 m/s at 2 s); 16,000 particles, minutes; not in CI"]
 fn dfsph_settled_tank_keeps_its_depth_at_5mm() {
     assert_dfsph_tank_meets_the_goal(0.005);
 }
