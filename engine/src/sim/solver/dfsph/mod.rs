@@ -36,7 +36,11 @@
 //! With the fixed points the floor pushes the floor layer with half a neighbour's strength
 //! and the layer sinks into the wall's kernel; the mirrors hold it, but are smooth and
 //! cost the SPHERIC test 2 heights (docs/validation.md, "Hydrostatics"). Only the
-//! compression is corrected (κ ≥ 0), so free surfaces feel no pull. Every pass is a
+//! compression is corrected (κ ≥ 0), so free surfaces feel no pull; with
+//! `solver.free_surface = "completed"` a particle is held to ρ0 C_i instead of ρ0, C_i
+//! the share of its kernel the fluid would fill under a flat surface at the distance its
+//! colour gradient names ([`SurfaceCompletion`]), so the layers under a resting surface
+//! keep their spacing instead of pressing together until their cut sums read ρ0. Every pass is a
 //! gather over fixed chunks and every residual is
 //! summed chunk by chunk in order: the iteration counts, and so the state, are the same at
 //! any thread count.
