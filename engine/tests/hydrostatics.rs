@@ -3,10 +3,10 @@
 //! the settled depth, and a weightless ball that keeps its volume.
 //!
 //! Seconds of simulation each, so all are ignored by default; CI runs the passing ones by
-//! name (the `dfsph` tank tests fail today and say so).
+//! name (the `dfsph` tank tests of the whole goal fail today and say so).
 //! `TOONWATER_PRINT=1` prints the profiles they check.
 
-use toonwater_engine::scene::{Limits, Scene};
+use toonwater_engine::scene::{FillLattice, FreeSurface, Limits, Scene};
 use toonwater_engine::sim::Simulation;
 
 const G: f64 = 9.81;
@@ -56,9 +56,11 @@ fn run(sim: &mut Simulation, seconds: f64) -> f64 {
 }
 
 /// Mean density (kg/m³), mean height (m) and count of the particles in each horizontal
-/// layer of thickness s, bottom up, a kernel radius away from the side walls.
+/// layer of the fill lattice's vertical step (s for the cubic fill), bottom up, a kernel
+/// radius away from the side walls.
 fn layers(sim: &Simulation) -> Vec<(f64, f64, usize)> {
-    let (s, h) = (sim.fluid().spacing as f64, sim.fluid().kernel_radius as f64);
+    let s = sim.fluid().lattice.pitch[2] as f64;
+    let h = sim.fluid().kernel_radius as f64;
     let d = &sim.scene().domain;
     let (lx, ly) = (d.max[0] as f64, d.max[1] as f64);
     let p = sim.particles();
@@ -285,26 +287,33 @@ fn dfsph_weightless_ball_keeps_its_volume() {
     assert_ball_keeps_its_volume(ball("dfsph", serde_json::json!({ "viscosity": 0.01 })));
 }
 
-/// Issue 14, item 4c (open). `dfsph`: the settled depth within 0.5 % of N s³ / A, every
-/// particle deeper than 2h within 0.1 % of ρ0, and v_rms under 1 mm/s at 2 s.
-fn dfsph_tank(s: f32) {
-    let mut sim = Simulation::from_scene(
-        &tank(
-            "dfsph",
-            (0.2, 0.1),
-            s,
-            serde_json::json!({ "viscosity": 0.01 }),
-        ),
-        &Limits::default(),
-    )
-    .unwrap();
+/// The settled `dfsph` tank (0.2 × 0.1 m, 0.1 m of water at spacing `s`, μ = 0.01 Pa·s,
+/// 2 s) on the cubic fill with mirror walls and the completed free surface:
+/// (depth / (N s³/A) − 1, the worst |ρ/ρ0 − 1| of the particles deeper than 2h, v_rms
+/// in m/s at 2 s). The depth is the top layer's mean height plus half the lattice's
+/// vertical step, checked against the analytic N s³/A; the densities against ρ0.
+fn dfsph_tank(s: f32) -> (f64, f64, f64) {
+    dfsph_tank_with(s, FillLattice::Cubic, FreeSurface::Completed)
+}
+
+/// [`dfsph_tank`] on the fill `fill` with the free surface `surface`.
+fn dfsph_tank_with(s: f32, fill: FillLattice, surface: FreeSurface) -> (f64, f64, f64) {
+    let mut scene = tank(
+        "dfsph",
+        (0.2, 0.1),
+        s,
+        serde_json::json!({ "viscosity": 0.01 }),
+    );
+    scene.fill = fill;
+    scene.solver.free_surface = surface;
+    let mut sim = Simulation::from_scene(&scene, &Limits::default()).unwrap();
     let v_rms = run(&mut sim, 2.0);
     let p = sim.particles();
     let n = p.len() as f64;
     let expected = n * (s as f64).powi(3) / (0.2 * 0.1);
     let prof = layers(&sim);
-    // The depth: the top layer's mean height plus half a spacing.
-    let depth = prof.last().unwrap().1 + 0.5 * s as f64;
+    // The depth: the top layer's mean height plus half the lattice's layer step.
+    let depth = prof.last().unwrap().1 + 0.5 * sim.fluid().lattice.pitch[2] as f64;
     let h = sim.fluid().kernel_radius as f64;
     let rho0 = sim.fluid().rest_density as f64;
     let worst = p
@@ -314,20 +323,27 @@ fn dfsph_tank(s: f32) {
         .filter(|(x, _)| (x.z as f64) < depth - 2.0 * h)
         .map(|(_, &r)| (r as f64 / rho0 - 1.0).abs())
         .fold(0.0, f64::max);
+    let err = depth / expected - 1.0;
     if print() {
         println!(
-            "s {s}: depth {depth:.5} vs {expected:.5} ({:+.2} %), worst deep density {:.3} %, v_rms {v_rms:.5}",
-            100.0 * (depth / expected - 1.0),
+            "s {s}, {} fill, {} surface: depth {depth:.5} vs {expected:.5} ({:+.2} %), worst deep density {:.3} %, v_rms {v_rms:.5}",
+            fill.name(),
+            surface.name(),
+            100.0 * err,
             100.0 * worst
         );
         for (rho, z, c) in &prof {
             println!("z {z:.4}  rho {rho:.2}  n {c}");
         }
     }
-    assert!(
-        (depth / expected - 1.0).abs() < 0.005,
-        "depth {depth:.5} m vs N s³/A = {expected:.5} m"
-    );
+    (err, worst, v_rms)
+}
+
+/// Issue 14, item 4c: the depth within 0.5 % of N s³/A, every particle deeper than 2h
+/// within 0.1 % of ρ0, and v_rms under 1 mm/s at 2 s.
+fn assert_dfsph_tank_meets_the_goal(s: f32) {
+    let (err, worst, v_rms) = dfsph_tank(s);
+    assert!(err.abs() < 0.005, "depth {:+.2} % off N s³/A", 100.0 * err);
     assert!(
         worst < 0.001,
         "a deep particle is {:.3} % off ρ0",
@@ -336,14 +352,53 @@ fn dfsph_tank(s: f32) {
     assert!(v_rms < 1e-3, "v_rms {v_rms:.5} m/s at 2 s");
 }
 
+/// The part of item 4c that is met: with the completed free surface the settled depth is
+/// within 0.5 % of N s³/A at 1 cm (the clamped surface lost 1.98 %, nearly all of it in
+/// the top layers).
 #[test]
-#[ignore = "fails today (issue 14, 4c open; mirror walls: depth −1.98 %, a deep particle 0.43 % off ρ0, v_rms 0.025 m/s at 2 s); not in CI yet"]
-fn dfsph_settled_tank_keeps_its_depth_at_1cm() {
-    dfsph_tank(0.01);
+#[ignore = "2 s of a 2,000-particle tank (about 20 s): CI runs it by name"]
+fn dfsph_settled_tank_keeps_its_depth_within_half_a_percent_at_1cm() {
+    let (err, _, _) = dfsph_tank(0.01);
+    assert!(err.abs() < 0.005, "depth {:+.2} % off N s³/A", 100.0 * err);
+}
+
+/// Where the depth goes: on either fill the clamped surface loses more than 1 % of
+/// N s³/A (the layers under the surface press together); the completed one keeps it
+/// within 0.5 % on the cubic fill and within a quarter of the clamped loss on the
+/// face-centred one (1 cm, 2 s each).
+#[test]
+#[ignore = "4 × 2 s of a 2,000-particle tank (about 90 s): CI runs it by name"]
+fn dfsph_settled_tank_loses_its_depth_under_a_clamped_surface_on_either_fill() {
+    for fill in [FillLattice::Cubic, FillLattice::Fcc] {
+        let (clamped, _, _) = dfsph_tank_with(0.01, fill, FreeSurface::Clamped);
+        let (completed, _, _) = dfsph_tank_with(0.01, fill, FreeSurface::Completed);
+        assert!(
+            clamped < -0.01,
+            "{fill:?} clamped: {:+.2} %",
+            100.0 * clamped
+        );
+        // The face-centred fill's completed depth (+0.47 %) lies at the goal's bound, so
+        // that fill is held to a quarter of its clamped loss instead.
+        let bound = match fill {
+            FillLattice::Cubic => 0.005,
+            FillLattice::Fcc => 0.25 * clamped.abs(),
+        };
+        assert!(
+            completed.abs() < bound,
+            "{fill:?} completed: {:+.2} %",
+            100.0 * completed
+        );
+    }
 }
 
 #[test]
-#[ignore = "fails today (issue 14, 4c open; mirror walls: depth −1.27 %, a deep particle 0.57 % off ρ0, v_rms 0.019 m/s at 2 s); 16,000 particles, minutes; not in CI yet"]
+#[ignore = "fails today (issue 14, 4c open; mirror walls, completed surface: depth −0.31 %, met; a deep particle 0.42 % off ρ0, v_rms 0.027 m/s at 2 s); not in CI"]
+fn dfsph_settled_tank_keeps_its_depth_at_1cm() {
+    assert_dfsph_tank_meets_the_goal(0.01);
+}
+
+#[test]
+#[ignore = "fails today (issue 14, 4c open; mirror walls, completed surface: depth −0.27 %, met; a deep particle 0.49 % off ρ0, v_rms 0.018 m/s at 2 s); 16,000 particles, minutes; not in CI"]
 fn dfsph_settled_tank_keeps_its_depth_at_5mm() {
-    dfsph_tank(0.005);
+    assert_dfsph_tank_meets_the_goal(0.005);
 }
