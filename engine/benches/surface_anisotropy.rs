@@ -14,10 +14,14 @@ use toonwater_engine::mesh::Mesh;
 use toonwater_engine::scene::{Limits, Scene};
 use toonwater_engine::sim::Simulation;
 use toonwater_engine::surface::{
-    AnisotropyParams, SurfaceKernel, SurfaceParams, anisotropy, checks, extract,
+    AnisotropyParams, SurfaceError, SurfaceKernel, SurfaceParams, anisotropy, checks, extract,
+    extract_unskipped,
 };
 
 type Failure = Box<dyn std::error::Error>;
+
+/// An extraction: [`extract`], or its reference without the deep-water shortcut.
+type Extract = fn(&[Vec3], Option<&[Vec3]>, &SurfaceParams) -> Result<Mesh, SurfaceError>;
 
 /// Tank floor size and water depth, m, and particle spacing, m.
 const TANK: (f32, f32, f32) = (0.8, 0.24, 0.02);
@@ -57,7 +61,7 @@ fn main() -> Result<(), Failure> {
     let mut times = vec![Vec::new(); variants.len()];
     let mut meshes = vec![None; variants.len()];
     for _ in 0..runs {
-        for (k, (_, params)) in variants.iter().enumerate() {
+        for (k, (_, params, extract)) in variants.iter().enumerate() {
             let t = Instant::now();
             let mesh = extract(&positions, None, params)?;
             times[k].push(t.elapsed().as_secs_f64());
@@ -93,7 +97,7 @@ fn main() -> Result<(), Failure> {
         "| kernel | top-face normals, RMS from vertical | volume / N·s³ | triangles | median time | × isotropic |"
     );
     println!("|---|---|---|---|---|---|");
-    for (k, (name, _)) in variants.iter().enumerate() {
+    for (k, (name, _, _)) in variants.iter().enumerate() {
         let mesh = meshes[k].as_ref().ok_or("no runs")?;
         let rms = top_normal_rms_deg(mesh, side, spacing);
         let volume = checks::enclosed_volume(mesh) / carried;
@@ -104,13 +108,31 @@ fn main() -> Result<(), Failure> {
             medians[k] / medians[0]
         );
     }
+    let (fast, slow) = (meshes[1].as_ref(), meshes[2].as_ref());
+    if let (Some(fast), Some(slow)) = (fast, slow) {
+        if fast.indices == slow.indices {
+            let moved = fast
+                .positions
+                .iter()
+                .zip(&slow.positions)
+                .fold(0.0f32, |m, (p, q)| m.max(p.distance(*q)));
+            println!(
+                "deep-water shortcut: same triangles as the reference, vertices within {:.4} \
+                 spacings",
+                moved / spacing
+            );
+        } else {
+            println!("deep-water shortcut: the triangles differ from the reference's");
+        }
+    }
     Ok(())
 }
 
-/// The kernels compared: the isotropic reference, the default anisotropic one, two smaller
+/// The kernels compared: the isotropic reference, the default anisotropic one and its
+/// reference without the deep-water shortcut (every covariance computed), two smaller
 /// neighbourhoods (r = h and 1.25h, N_ε scaled by r³: cheaper sums, noisier shapes), with
 /// the paper's centre smoothing (λ = 0.9), and at the paper's radius (r = 2h, N_ε = 25).
-fn variants(spacing: f32) -> Vec<(String, SurfaceParams)> {
+fn variants(spacing: f32) -> Vec<(String, SurfaceParams, Extract)> {
     let defaults = SurfaceParams::for_spacing(spacing);
     let SurfaceKernel::Anisotropic(yu_turk) = defaults.kernel else {
         unreachable!("anisotropic by default")
@@ -120,7 +142,7 @@ fn variants(spacing: f32) -> Vec<(String, SurfaceParams)> {
             kernel: SurfaceKernel::Anisotropic(a),
             ..defaults.clone()
         };
-        (name.to_string(), params)
+        (name.to_string(), params, extract as Extract)
     };
     let knobs = |a: AnisotropyParams, r: f32, lambda: f32, n: u32| {
         let name = format!("anisotropic, r = {r} h, λ = {lambda}, N_ε = {n}");
@@ -139,8 +161,14 @@ fn variants(spacing: f32) -> Vec<(String, SurfaceParams)> {
                 kernel: SurfaceKernel::Isotropic,
                 ..defaults.clone()
             },
+            extract as Extract,
         )),
         Some(with("anisotropic (default)", yu_turk)),
+        Some(with(
+            "anisotropic (default), no deep-water shortcut",
+            yu_turk,
+        ))
+        .map(|(n, p, _)| (n, p, extract_unskipped as Extract)),
         knobs(yu_turk, 1.0, 0.0, 4).map(|(n, a)| with(&n, a)),
         knobs(yu_turk, 1.25, 0.0, 7).map(|(n, a)| with(&n, a)),
         knobs(yu_turk, 1.5, 0.9, 12).map(|(n, a)| with(&n, a)),

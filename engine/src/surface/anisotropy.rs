@@ -157,14 +157,57 @@ impl Ellipsoid {
 /// The kernel of every particle (radius `h`, m; each particle carrying `volume` m³),
 /// indexed like `positions`.
 ///
-/// A particle whose 5 × 5 × 5 cells are all at least half as full as resting water is deep
-/// in it: more than r from any free surface, so its kernel cannot reach the iso-surface
-/// and its shape cannot change the mesh. It gets the round kernel without a covariance,
-/// which is where most of the time would go in bulk water.
+/// A particle every one of whose cells (of r/2) within the kernel radius h is at least half
+/// as full as resting water is deep in it: about h or more from any free surface, so its
+/// kernel barely reaches the points whose field decides the mesh, and its shape there is
+/// close to round anyway. It gets the round kernel without a covariance, which is where
+/// most of the time would go (55 % of a 12-layer resting tank's particles; the mesh moves
+/// by far less than a cell, see the `skipping_deep_water` test). Otherwise the sums visit
+/// only the cells the radius-r ball touches. [`ellipsoids_unskipped`] is the reference
+/// that computes every covariance from every candidate of the 5 × 5 × 5 cells.
 pub fn ellipsoids(positions: &[Vec3], h: f32, volume: f32, p: &AnisotropyParams) -> Vec<Ellipsoid> {
+    kernels(
+        positions,
+        h,
+        volume,
+        p,
+        Candidates::Ball { skip_deep: true },
+    )
+}
+
+/// [`ellipsoids`] without the deep-water shortcut and with every candidate of the
+/// 5 × 5 × 5 cells summed: the slow, obvious reference (same units).
+pub fn ellipsoids_unskipped(
+    positions: &[Vec3],
+    h: f32,
+    volume: f32,
+    p: &AnisotropyParams,
+) -> Vec<Ellipsoid> {
+    kernels(positions, h, volume, p, Candidates::Cube)
+}
+
+/// Which neighbour candidates the covariance sums visit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Candidates {
+    /// Every particle of the 5 × 5 × 5 cells around the particle's cell.
+    Cube,
+    /// Only the cells the particle's radius-r ball touches (the others hold no neighbour);
+    /// with `skip_deep`, a particle whose touched cells are all half full gets the round
+    /// kernel without sums.
+    Ball { skip_deep: bool },
+}
+
+fn kernels(
+    positions: &[Vec3],
+    h: f32,
+    volume: f32,
+    p: &AnisotropyParams,
+    candidates: Candidates,
+) -> Vec<Ellipsoid> {
     let r = p.neighbour_scale * h;
     let inv_cell = 2.0 / r;
     let half_full = (0.5 * (0.5 * r).powi(3) / volume).max(1.0) as usize;
+    let deep_radius = h.min(r);
     let cells: Vec<(IVec3, IVec3)> = positions
         .par_iter()
         .map(|&x| {
@@ -177,11 +220,28 @@ pub fn ellipsoids(positions: &[Vec3], h: f32, volume: f32, p: &AnisotropyParams)
     let per_cell: Vec<Vec<(u32, Ellipsoid)>> = (0..bins.keys.len())
         .into_par_iter()
         .map(|k| {
-            let (runs, deep) = neighbour_runs(&bins, key_cell(bins.keys[k]), half_full);
+            let c = key_cell(bins.keys[k]);
+            let around = Around::of(&bins, c);
+            let mut runs = Vec::with_capacity((CELLS * CELLS) as usize);
             bins.particles_of(k)
                 .iter()
                 .map(|&i| {
                     let x = positions[i as usize];
+                    runs.clear();
+                    let deep = match candidates {
+                        Candidates::Cube => {
+                            around.cube_runs(&mut runs);
+                            false
+                        }
+                        Candidates::Ball { skip_deep } => {
+                            let deep = skip_deep
+                                && around.all_full(x, c, deep_radius, inv_cell, half_full);
+                            if !deep {
+                                around.ball_runs(x, c, r, inv_cell, &mut runs);
+                            }
+                            deep
+                        }
+                    };
                     if deep {
                         return (i, Ellipsoid::round(x, h));
                     }
@@ -220,27 +280,102 @@ impl Binned {
     }
 }
 
-/// The runs of `bins.particles` in the 5 × 5 × 5 cells around `c` (one per row of x
-/// neighbours, z outer, y inner), and whether every one of those cells holds at least
-/// `full` particles.
-fn neighbour_runs(bins: &CellBins, c: IVec3, full: usize) -> (Vec<Range<usize>>, bool) {
-    let reach = CELLS / 2;
-    let mut deep = true;
-    let runs = (0..CELLS * CELLS)
-        .map(|row| {
-            let (dy, dz) = (row % CELLS - reach, row / CELLS - reach);
+/// Rows of neighbour cells around one cell.
+const ROWS: usize = (CELLS * CELLS) as usize;
+
+/// The 5 × 5 × 5 cells around one cell, as runs of `bins.particles`: for each row of x
+/// neighbours (z outer, y inner), where each of its cells' particles start, and where the
+/// last one's end.
+struct Around {
+    bounds: [[usize; CELLS as usize + 1]; ROWS],
+}
+
+impl Around {
+    fn of(bins: &CellBins, c: IVec3) -> Self {
+        let reach = CELLS / 2;
+        let mut bounds = [[0; CELLS as usize + 1]; ROWS];
+        for (row, b) in bounds.iter_mut().enumerate() {
+            let (dy, dz) = (row as i32 % CELLS - reach, row as i32 / CELLS - reach);
             let first = cell_key(c + IVec3::new(-reach, dy, dz));
-            let last = cell_key(c + IVec3::new(reach, dy, dz));
-            let a = bins.keys.partition_point(|&k| k < first);
-            let b = bins.keys.partition_point(|&k| k <= last);
-            // Keys of one row are consecutive: all CELLS present, each full enough.
-            deep &= b - a == CELLS as usize
-                && (a..b).all(|i| bins.starts[i + 1] - bins.starts[i] >= full);
-            bins.starts[a]..bins.starts[b]
-        })
-        .filter(|run| !run.is_empty())
-        .collect();
-    (runs, deep)
+            // Keys of one row are consecutive; absent cells are empty runs.
+            let mut a = bins.keys.partition_point(|&k| k < first);
+            for (dx, start) in b[..CELLS as usize].iter_mut().enumerate() {
+                *start = bins.starts[a];
+                if bins.keys.get(a) == Some(&(first + dx as u64)) {
+                    a += 1;
+                }
+            }
+            b[CELLS as usize] = bins.starts[a];
+        }
+        Self { bounds }
+    }
+
+    /// Every row's whole run.
+    fn cube_runs(&self, runs: &mut Vec<Range<usize>>) {
+        runs.extend(
+            self.bounds
+                .iter()
+                .map(|b| b[0]..b[CELLS as usize])
+                .filter(|run| !run.is_empty()),
+        );
+    }
+
+    /// Calls `each(bounds, lo, hi)` for every row holding a cell that the ball of radius
+    /// `radius` (m) around `x` (in cell `c`, cells of 1 / `inv_cell` m) touches, with the
+    /// row's first and last such cell (0..[`CELLS`]). A cell is kept when its box is within
+    /// the radius of `x` by a margin of rounding, so no particle within it is ever missed.
+    #[inline(always)]
+    fn touched(
+        &self,
+        x: Vec3,
+        c: IVec3,
+        radius: f32,
+        inv_cell: f32,
+        mut each: impl FnMut(&[usize; CELLS as usize + 1], usize, usize),
+    ) {
+        let reach = CELLS / 2;
+        let cell = 1.0 / inv_cell;
+        // Rounding margin: positions are binned by `floor(x / cell)` in f32.
+        let slack = 1e-3 * cell;
+        let r2 = radius * radius;
+        // Distance from a coordinate to the slab of cell index `i` along one axis.
+        let gap = |v: f32, i: i32| {
+            let (lo, hi) = (i as f32 * cell, (i + 1) as f32 * cell);
+            ((lo - v).max(v - hi) - slack).max(0.0)
+        };
+        for (row, b) in self.bounds.iter().enumerate() {
+            let (dy, dz) = (row as i32 % CELLS - reach, row as i32 / CELLS - reach);
+            let (gy, gz) = (gap(x.y, c.y + dy), gap(x.z, c.z + dz));
+            let d2 = gy * gy + gz * gz;
+            if d2 >= r2 {
+                continue;
+            }
+            let e = (r2 - d2).sqrt() + slack;
+            let lo = (((x.x - e) * inv_cell).floor() as i32 - c.x).max(-reach) + reach;
+            let hi = (((x.x + e) * inv_cell).floor() as i32 - c.x).min(reach) + reach;
+            each(b, lo as usize, hi as usize);
+        }
+    }
+
+    /// Whether every cell the ball of radius `radius` (m) around `x` touches holds at least
+    /// `full` particles (see [`Around::touched`]).
+    fn all_full(&self, x: Vec3, c: IVec3, radius: f32, inv_cell: f32, full: usize) -> bool {
+        let mut deep = true;
+        self.touched(x, c, radius, inv_cell, |b, lo, hi| {
+            deep &= (lo..=hi).all(|k| b[k + 1] - b[k] >= full);
+        });
+        deep
+    }
+
+    /// The runs of the cells the ball of radius `r` (m) around `x` touches: every
+    /// neighbour within r, and about two thirds of the cube's candidates.
+    fn ball_runs(&self, x: Vec3, c: IVec3, r: f32, inv_cell: f32, runs: &mut Vec<Range<usize>>) {
+        self.touched(x, c, r, inv_cell, |b, lo, hi| {
+            if b[lo] < b[hi + 1] {
+                runs.push(b[lo]..b[hi + 1]);
+            }
+        });
+    }
 }
 
 /// Weighted moments of one particle's neighbourhood, offsets taken from the particle.
@@ -443,6 +578,64 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The ball's runs hold every neighbour within r that the whole 5 × 5 × 5 cube holds
+    /// (the same count) and give the same moments to rounding (the lanes add in another
+    /// order), for particles inside a jittered block, on its faces, edges and corners, and
+    /// scattered ones; and they visit fewer candidates.
+    #[test]
+    fn the_ball_runs_find_every_neighbour() {
+        let s = 0.02;
+        let r = 1.5 * 2.0 * s;
+        let inv_cell = 2.0 / r;
+        let mut positions = crate::surface::tests::block(
+            Vec3::new(-0.11, 0.03, 0.0),
+            IVec3::new(16, 14, 9),
+            s,
+            0.3,
+        );
+        positions.extend((0..300).map(|i| {
+            let t = i as f32;
+            Vec3::new((t * 0.37).sin(), (t * 0.73).cos(), (t * 0.11).sin()) * 0.3
+        }));
+        let cells: Vec<(IVec3, IVec3)> = positions
+            .iter()
+            .map(|&x| {
+                let c = (x * inv_cell).floor().as_ivec3();
+                (c, c)
+            })
+            .collect();
+        let bins = CellBins::new(&cells);
+        let near = Binned::of(&bins, &positions);
+        let (mut cube, mut ball) = (Vec::new(), Vec::new());
+        let (mut seen_cube, mut seen_ball) = (0, 0);
+        for k in 0..bins.keys.len() {
+            let c = key_cell(bins.keys[k]);
+            let around = Around::of(&bins, c);
+            for &i in bins.particles_of(k) {
+                let x = positions[i as usize];
+                cube.clear();
+                ball.clear();
+                around.cube_runs(&mut cube);
+                around.ball_runs(x, c, r, inv_cell, &mut ball);
+                seen_cube += cube.iter().map(|run| run.len()).sum::<usize>();
+                seen_ball += ball.iter().map(|run| run.len()).sum::<usize>();
+                let (a, b) = (
+                    Neighbourhood::of(x, &near, &cube, r),
+                    Neighbourhood::of(x, &near, &ball, r),
+                );
+                assert_eq!(a.count, b.count, "particle {i} at {x}");
+                assert!((a.mean - b.mean).length() < 1e-5 * r, "particle {i}");
+                for (u, v) in a.cov.iter().zip(b.cov) {
+                    assert!((u - v).abs() < 1e-5 * f64::from(r * r), "particle {i}");
+                }
+            }
+        }
+        assert!(
+            5 * seen_ball < 4 * seen_cube,
+            "{seen_ball} candidates against the cube's {seen_cube}"
+        );
     }
 
     /// A particle on a flat layer's top gets a kernel flattened along the vertical, and one

@@ -284,6 +284,34 @@ pub fn extract(
     velocities: Option<&[Vec3]>,
     params: &SurfaceParams,
 ) -> Result<Mesh, SurfaceError> {
+    extract_with(positions, velocities, params, anisotropy::ellipsoids)
+}
+
+/// [`extract`] with the anisotropic kernels of [`anisotropy::ellipsoids_unskipped`] (every
+/// covariance computed, deep water included): the reference the deep-water shortcut is
+/// tested against.
+pub fn extract_unskipped(
+    positions: &[Vec3],
+    velocities: Option<&[Vec3]>,
+    params: &SurfaceParams,
+) -> Result<Mesh, SurfaceError> {
+    extract_with(
+        positions,
+        velocities,
+        params,
+        anisotropy::ellipsoids_unskipped,
+    )
+}
+
+/// The anisotropic kernels of particles (positions m, kernel radius m, particle volume m³).
+type KernelsOf = fn(&[Vec3], f32, f32, &AnisotropyParams) -> Vec<anisotropy::Ellipsoid>;
+
+fn extract_with(
+    positions: &[Vec3],
+    velocities: Option<&[Vec3]>,
+    params: &SurfaceParams,
+    ellipsoids: KernelsOf,
+) -> Result<Mesh, SurfaceError> {
     params.validate()?;
     if positions.len() >= u32::MAX as usize {
         return Err(SurfaceError::TooManyParticles(positions.len()));
@@ -305,7 +333,7 @@ pub fn extract(
     field::check_positions(positions, &lattice, lattice.radius)?;
     let kernels = match &params.kernel {
         SurfaceKernel::Isotropic => None,
-        SurfaceKernel::Anisotropic(a) => Some(anisotropy::ellipsoids(
+        SurfaceKernel::Anisotropic(a) => Some(ellipsoids(
             positions,
             params.kernel_radius,
             params.particle_volume(),

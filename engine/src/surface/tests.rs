@@ -5,7 +5,10 @@ use glam::{IVec3, Vec3};
 
 use super::checks::{components, edge_report, enclosed_volume};
 use super::dense_reference::dense_triangles;
-use super::{AnisotropyParams, SurfaceError, SurfaceKernel, SurfaceParams, extract};
+use super::{
+    AnisotropyParams, SurfaceError, SurfaceKernel, SurfaceParams, anisotropy, extract,
+    extract_unskipped,
+};
 use crate::mesh::Mesh;
 
 /// A repeatable pseudo-random number in [0, 1) for `i` (splitmix64).
@@ -192,6 +195,85 @@ fn anisotropic_kernels_with_stretching_off_give_the_isotropic_mesh() {
         &SurfaceParams::for_spacing(spacing),
     );
     assert_ne!(default.expect("extract"), i);
+}
+
+/// Skipping the covariance of deep particles (round kernels for every particle whose cells
+/// within h are half full) against computing every one, on a jittered 12-layer slab (±0.2
+/// spacings) with splashed droplets: the shortcut fires for over a third of the particles,
+/// and every vertex of either mesh lies within 0.35 spacings of one of the other's (0.26
+/// measured), the volumes within 0.1 % (0.07 %). Not identical: jitter makes the reference's
+/// deep kernels noisy ellipsoids (up to the 4:1 stretch) whose tips reach the surface from
+/// about h below it; the shortcut's round ones do not. On a settled tank, whose deep
+/// kernels are close to round, the two meshes are closer (docs/benchmarks.md).
+#[test]
+fn skipping_deep_water_keeps_the_mesh() {
+    let spacing = 0.02;
+    let mut positions = block(Vec3::ZERO, IVec3::new(30, 30, 12), spacing, 0.2);
+    positions.extend(awkward_cloud(3, spacing));
+    let params = SurfaceParams::for_spacing(spacing);
+    let SurfaceKernel::Anisotropic(a) = params.kernel else {
+        unreachable!("anisotropic by default")
+    };
+    let (h, v) = (params.kernel_radius, params.particle_volume());
+    let skipped = anisotropy::ellipsoids(&positions, h, v, &a);
+    let full = anisotropy::ellipsoids_unskipped(&positions, h, v, &a);
+    let shortcut = skipped
+        .iter()
+        .zip(&full)
+        .filter(|(s, f)| s.round && !f.round)
+        .count();
+    assert!(
+        shortcut * 3 > positions.len(),
+        "the shortcut fired for {shortcut} of {} particles",
+        positions.len()
+    );
+    let fast = extract(&positions, None, &params).expect("extract");
+    let slow = extract_unskipped(&positions, None, &params).expect("extract");
+    assert_closed(&fast);
+    let worst = farthest_vertex(&fast, &slow, spacing).max(farthest_vertex(&slow, &fast, spacing));
+    let (vf, vs) = (enclosed_volume(&fast), enclosed_volume(&slow));
+    eprintln!(
+        "deep-water shortcut on {shortcut} of {} particles: {} against {} vertices, each \
+         within {:.4} spacings of the other mesh's; volume {:+.2e}",
+        positions.len(),
+        fast.positions.len(),
+        slow.positions.len(),
+        worst / spacing,
+        vf / vs - 1.0
+    );
+    assert!(
+        worst < 0.35 * spacing,
+        "a vertex is {worst} m from the other mesh's"
+    );
+    assert!((vf / vs - 1.0).abs() < 1e-3, "volumes {vf} and {vs} m³");
+}
+
+/// The largest distance (m) from a vertex of `a` to the nearest vertex of `b`, capped at
+/// `spacing` (a bucket grid of cells of `spacing`, the 27 around each vertex searched).
+fn farthest_vertex(a: &Mesh, b: &Mesh, spacing: f32) -> f32 {
+    let cell = |p: Vec3| (p / spacing).floor().as_ivec3();
+    let mut grid: std::collections::HashMap<IVec3, Vec<Vec3>> = Default::default();
+    for &q in &b.positions {
+        grid.entry(cell(q)).or_default().push(q);
+    }
+    a.positions.iter().fold(0.0f32, |worst, &p| {
+        let c = cell(p);
+        let mut best = spacing;
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    for q in grid
+                        .get(&(c + IVec3::new(dx, dy, dz)))
+                        .into_iter()
+                        .flatten()
+                    {
+                        best = best.min(p.distance(*q));
+                    }
+                }
+            }
+        }
+        worst.max(best)
+    })
 }
 
 /// Lone particles get the sparse kernel (k_n = 0.5): each meshes as a small droplet, where
