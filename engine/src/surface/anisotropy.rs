@@ -24,6 +24,7 @@ use rayon::prelude::*;
 
 use std::ops::Range;
 
+use super::field::floor;
 use crate::neighbourhood::{CellBins, cell_key, key_cell};
 
 /// Neighbour cells per axis: cells of r/2, so the 5 × 5 × 5 around a particle's cell hold
@@ -211,7 +212,7 @@ fn kernels(
     let cells: Vec<(IVec3, IVec3)> = positions
         .par_iter()
         .map(|&x| {
-            let c = (x * inv_cell).floor().as_ivec3();
+            let c = IVec3::from_array((x * inv_cell).to_array().map(floor));
             (c, c)
         })
         .collect();
@@ -222,6 +223,7 @@ fn kernels(
         .map(|k| {
             let c = key_cell(bins.keys[k]);
             let around = Around::of(&bins, c);
+            let cube_full = around.cube_full(half_full);
             let mut runs = Vec::with_capacity((CELLS * CELLS) as usize);
             bins.particles_of(k)
                 .iter()
@@ -234,8 +236,11 @@ fn kernels(
                             false
                         }
                         Candidates::Ball { skip_deep } => {
+                            // A cell whose whole cube is half full holds only deep particles;
+                            // otherwise each particle's ball is asked.
                             let deep = skip_deep
-                                && around.all_full(x, c, deep_radius, inv_cell, half_full);
+                                && (cube_full
+                                    || around.all_full(x, c, deep_radius, inv_cell, half_full));
                             if !deep {
                                 around.ball_runs(x, c, r, inv_cell, &mut runs);
                             }
@@ -310,6 +315,13 @@ impl Around {
         Self { bounds }
     }
 
+    /// Whether every cell of the cube holds at least `full` particles.
+    fn cube_full(&self, full: usize) -> bool {
+        self.bounds
+            .iter()
+            .all(|b| b.windows(2).all(|w| w[1] - w[0] >= full))
+    }
+
     /// Every row's whole run.
     fn cube_runs(&self, runs: &mut Vec<Range<usize>>) {
         runs.extend(
@@ -320,7 +332,8 @@ impl Around {
         );
     }
 
-    /// Calls `each(bounds, lo, hi)` for every row holding a cell that the ball of radius
+    /// Calls `each(bounds, lo, hi)` (until it returns false) for every row holding a cell
+    /// that the ball of radius
     /// `radius` (m) around `x` (in cell `c`, cells of 1 / `inv_cell` m) touches, with the
     /// row's first and last such cell (0..[`CELLS`]). A cell is kept when its box is within
     /// the radius of `x` by a margin of rounding, so no particle within it is ever missed.
@@ -331,7 +344,7 @@ impl Around {
         c: IVec3,
         radius: f32,
         inv_cell: f32,
-        mut each: impl FnMut(&[usize; CELLS as usize + 1], usize, usize),
+        mut each: impl FnMut(&[usize; CELLS as usize + 1], usize, usize) -> bool,
     ) {
         let reach = CELLS / 2;
         let cell = 1.0 / inv_cell;
@@ -351,9 +364,11 @@ impl Around {
                 continue;
             }
             let e = (r2 - d2).sqrt() + slack;
-            let lo = (((x.x - e) * inv_cell).floor() as i32 - c.x).max(-reach) + reach;
-            let hi = (((x.x + e) * inv_cell).floor() as i32 - c.x).min(reach) + reach;
-            each(b, lo as usize, hi as usize);
+            let lo = (floor((x.x - e) * inv_cell) - c.x).max(-reach) + reach;
+            let hi = (floor((x.x + e) * inv_cell) - c.x).min(reach) + reach;
+            if !each(b, lo as usize, hi as usize) {
+                return;
+            }
         }
     }
 
@@ -362,7 +377,8 @@ impl Around {
     fn all_full(&self, x: Vec3, c: IVec3, radius: f32, inv_cell: f32, full: usize) -> bool {
         let mut deep = true;
         self.touched(x, c, radius, inv_cell, |b, lo, hi| {
-            deep &= (lo..=hi).all(|k| b[k + 1] - b[k] >= full);
+            deep = (lo..=hi).all(|k| b[k + 1] - b[k] >= full);
+            deep
         });
         deep
     }
@@ -374,6 +390,7 @@ impl Around {
             if b[lo] < b[hi + 1] {
                 runs.push(b[lo]..b[hi + 1]);
             }
+            true
         });
     }
 }

@@ -67,46 +67,77 @@ pub(crate) fn splat_ellipsoid(
         let cy = 2.0 * (axy * dx0 + ayz * dz);
         let bz = cell * (axx * dx0 + axz * dz);
         let by = cell * axy;
-        for y in y0.max(clo.y)..=y1.min(chi.y) {
-            let r = ((z - base.z) as usize) * SIDE + (y - base.y) as usize;
-            if rows.is_some_and(|rows| rows[r] == 0) {
-                continue;
+        let (ya, yb) = (y0.max(clo.y), y1.min(chi.y));
+        // Rows in groups of LANES: the set-up (a square root and two roundings a row) runs
+        // on all of a group's rows at once, where one row at a time it was most of a
+        // kernel's cost; every value is the one the row alone would get.
+        let mut y = ya;
+        while y <= yb {
+            let mut span = [(0i32, -1i32); LANES];
+            let (mut bs, mut cs) = ([0.0f32; LANES], [0.0f32; LANES]);
+            for i in 0..LANES {
+                let dy = lattice.coord(y + i as i32) - e.centre.y;
+                // |G d|² < 1 for k between the roots of a k² + 2 b k + c = 0.
+                let b = bz + by * dy;
+                let c = cz + dy * (cy + ayy * dy);
+                let disc = b * b - a * c;
+                let root = disc.max(0.0).sqrt();
+                let first = floor((-b - root) * inv_a).max(clo.x - lo.x);
+                let last = ceil((-b + root) * inv_a).min(chi.x - lo.x);
+                let hit = disc > 0.0 && y + (i as i32) <= yb;
+                span[i] = if hit { (first, last) } else { (0, -1) };
+                (bs[i], cs[i]) = (b, c);
             }
-            let dy = lattice.coord(y) - e.centre.y;
-            // |G d|² < 1 for k between the roots of a k² + 2 b k + c = 0.
-            let b = bz + by * dy;
-            let c = cz + dy * (cy + ayy * dy);
-            let disc = b * b - a * c;
-            if disc <= 0.0 {
-                continue;
-            }
-            let root = disc.sqrt();
-            let first = floor((-b - root) * inv_a).max(clo.x - lo.x);
-            let last = ceil((-b + root) * inv_a).min(chi.x - lo.x);
-            // Whole chunks of LANES points; lanes past `last` add exactly +0.0, which changes
-            // no bit of a non-negative sum (the stored rows have LANES points of padding).
-            let row = (r * SIDE) as i32 + lo.x - base.x;
-            let lastf = last as f32;
-            let b2 = 2.0 * b;
-            let mut k = first;
-            while k <= last {
-                let at = (row + k) as usize;
-                // |u0 + k·step|² − 1 = c + k (2b + a k): two multiply-adds a point, where
-                // the vector form costs six multiplies (the splat's inner loop). Points
-                // past the support get q ≥ 0, a term of exactly 0.
-                let kf: [f32; LANES] = std::array::from_fn(|i| (k + i as i32) as f32);
-                let mut t = [0.0f32; LANES];
-                for i in 0..LANES {
-                    let q = c + kf[i] * (b2 + a * kf[i]);
-                    let term = poly6_cube(-q) * w;
-                    t[i] = if kf[i] <= lastf { term } else { 0.0 };
+            for (i, &(first, last)) in span.iter().enumerate() {
+                if last < first {
+                    continue;
                 }
-                for (v, t) in out[at..at + LANES].iter_mut().zip(t) {
-                    *v += t;
+                let r = ((z - base.z) as usize) * SIDE + (y + i as i32 - base.y) as usize;
+                if rows.is_some_and(|rows| rows[r] == 0) {
+                    continue;
                 }
-                k += LANES as i32;
+                add_row(
+                    out,
+                    (r * SIDE) as i32 + lo.x - base.x,
+                    first,
+                    last,
+                    a,
+                    bs[i],
+                    cs[i],
+                    w,
+                );
             }
+            y += LANES as i32;
         }
+    }
+}
+
+/// Adds `w · P` along one row, where `|G d|² − 1 = a k² + 2 b k + c` at the row's point
+/// `k` (counted from `row`, an index into `out`), for k in `first..=last`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add_row(out: &mut [f32], row: i32, first: i32, last: i32, a: f32, b: f32, c: f32, w: f32) {
+    // Whole chunks of LANES points; lanes past `last` add exactly +0.0, which changes no
+    // bit of a non-negative sum (the stored rows have LANES points of padding).
+    let lastf = last as f32;
+    let b2 = 2.0 * b;
+    let mut k = first;
+    while k <= last {
+        let at = (row + k) as usize;
+        // |u0 + k·step|² − 1 = c + k (2b + a k): two multiply-adds a point, where the
+        // vector form costs six multiplies (the splat's inner loop). Points past the
+        // support get q ≥ 0, a term of exactly 0.
+        let kf: [f32; LANES] = std::array::from_fn(|i| (k + i as i32) as f32);
+        let mut t = [0.0f32; LANES];
+        for i in 0..LANES {
+            let q = c + kf[i] * (b2 + a * kf[i]);
+            let term = poly6_cube(-q) * w;
+            t[i] = if kf[i] <= lastf { term } else { 0.0 };
+        }
+        for (v, t) in out[at..at + LANES].iter_mut().zip(t) {
+            *v += t;
+        }
+        k += LANES as i32;
     }
 }
 
