@@ -8,8 +8,15 @@
 //! on the floor ahead of a dam-break front, or stuck in a resting tank's corner, is not
 //! foam). Sizes grow from nothing as a particle separates or nears the water, so blobs
 //! appear and go gradually instead of popping.
+//!
+//! "Water" here is the bulk of it (`Bulk`): cells holding a particle at the rest density
+//! or near it. A cluster of a few spray particles is meshed as a tiny blob of its own, so
+//! the image shows water around it; measured against the bulk instead, spray high over a
+//! splash's crown is far from water and goes. Foam also belongs at the free surface: a
+//! particle with bulk water over it (under a fast bore, where the floor leaves particles
+//! short of neighbours) is not foam, even where a cutaway shows it.
 
-use glam::{Vec2, Vec3};
+use glam::{IVec3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use super::anchor::Anchor;
@@ -36,6 +43,107 @@ const NEAR_SAMPLES: i32 = 9;
 const CONTACT: (f32, f32) = (0.6, 1.4);
 /// Intersection-foam blob radius, particle spacings (still water; fast water doubles it).
 const CONTACT_SIZE: f32 = 0.45;
+/// Bulk grid cell, particle spacings: wide enough that every cell inside the water holds a
+/// particle however they are jittered.
+const BULK_CELL: f32 = 2.0;
+/// Most cells of a bulk grid; a larger box takes larger cells.
+const BULK_MAX_CELLS: usize = 1 << 24;
+
+/// Where the bulk of the water is: a bitmap of the grid cells (about [`BULK_CELL`]
+/// spacings wide) that hold a particle at or over the foam density ratio.
+pub(crate) struct Bulk {
+    /// Lowest corner of cell (0, 0, 0), metres.
+    origin: Vec3,
+    /// Cell side, metres.
+    cell: f32,
+    /// Cells along x, y, z.
+    dims: IVec3,
+    /// One bit per cell, x fastest.
+    bits: Vec<u64>,
+}
+
+impl Bulk {
+    /// The bulk of particles `p`: those at or over `ratio` times `rest_density` (kg/m³),
+    /// on a grid of about [`BULK_CELL`] · `spacing` (metres).
+    pub(crate) fn new(p: &Particles, rest_density: f32, ratio: f32, spacing: f32) -> Bulk {
+        let dense = |i: &usize| p.density[*i] >= ratio * rest_density;
+        let (lo, hi) = (0..p.len())
+            .filter(dense)
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), i| {
+                (l.min(p.position[i]), h.max(p.position[i]))
+            });
+        let mut cell = BULK_CELL * spacing;
+        let mut bulk = Bulk {
+            origin: lo,
+            cell,
+            dims: IVec3::ZERO,
+            bits: Vec::new(),
+        };
+        if !(lo.is_finite() && hi.is_finite()) {
+            return bulk;
+        }
+        let dims = loop {
+            let d = ((hi - lo) / cell).floor().as_ivec3() + 1;
+            if (d.x as usize) * (d.y as usize) * (d.z as usize) <= BULK_MAX_CELLS {
+                break d;
+            }
+            cell *= 2.0;
+        };
+        bulk.cell = cell;
+        bulk.dims = dims;
+        bulk.bits = vec![0; (dims.x as usize * dims.y as usize * dims.z as usize).div_ceil(64)];
+        for i in (0..p.len()).filter(dense) {
+            let k = bulk
+                .index(bulk.cell_of(p.position[i]))
+                .expect("inside the box");
+            bulk.bits[k / 64] |= 1 << (k % 64);
+        }
+        bulk
+    }
+
+    fn cell_of(&self, q: Vec3) -> IVec3 {
+        ((q - self.origin) / self.cell).floor().as_ivec3()
+    }
+
+    fn index(&self, c: IVec3) -> Option<usize> {
+        let d = self.dims;
+        (c.cmpge(IVec3::ZERO).all() && c.cmplt(d).all())
+            .then(|| ((c.z * d.y + c.y) * d.x + c.x) as usize)
+    }
+
+    fn occupied(&self, c: IVec3) -> bool {
+        self.index(c)
+            .is_some_and(|k| self.bits[k / 64] & (1 << (k % 64)) != 0)
+    }
+
+    /// Distance from `q` to the nearest bulk cell's box, metres (0 inside one), or
+    /// infinity when none is within `reach` metres.
+    pub(crate) fn distance(&self, q: Vec3, reach: f32) -> f32 {
+        let c = self.cell_of(q);
+        let n = (reach / self.cell).ceil() as i32;
+        let mut best = f32::INFINITY;
+        for dz in -n..=n {
+            for dy in -n..=n {
+                for dx in -n..=n {
+                    let at = c + IVec3::new(dx, dy, dz);
+                    if !self.occupied(at) {
+                        continue;
+                    }
+                    let lo = self.origin + at.as_vec3() * self.cell;
+                    let gap = (lo - q).max(q - (lo + Vec3::splat(self.cell)));
+                    best = best.min(gap.max(Vec3::ZERO).length());
+                }
+            }
+        }
+        if best <= reach { best } else { f32::INFINITY }
+    }
+
+    /// Whether bulk water lies over `q`: the two cells above its own both hold some.
+    pub(crate) fn buried(&self, q: Vec3) -> bool {
+        let c = self.cell_of(q);
+        self.occupied(c + IVec3::Z) && self.occupied(c + 2 * IVec3::Z)
+    }
+}
 
 /// How near a point at screen `c` (pixels) and view depth `w` (metres) is to visible
 /// water: the smallest distance (metres) to a water pixel's surface point in a window of
@@ -64,12 +172,12 @@ fn water_distance(g: &GBuffer, view: &View, c: Vec2, w: f32, reach: f32) -> f32 
     best
 }
 
-/// Foam discs of every isolated particle of moving water near visible water, appended to
-/// `out` in id order. `spacing` is the particle spacing (metres) and `rest_density` the
-/// fluid's rest density (kg/m³).
+/// Foam discs of every isolated particle of moving water near visible water and near the
+/// bulk (`bulk`) and not under it, appended to `out` in id order. `spacing` is the
+/// particle spacing (metres) and `rest_density` the fluid's rest density (kg/m³).
 pub(crate) fn foam_discs(
     p: &Particles,
-    g: &GBuffer,
+    (g, bulk): (&GBuffer, &Bulk),
     view: &View,
     style: &Style,
     (spacing, rest_density): (f32, f32),
@@ -86,8 +194,16 @@ pub(crate) fn foam_discs(
             if isolated * moving < 0.02 {
                 return None;
             }
+            if bulk.buried(p.position[i]) {
+                return None;
+            }
+            let reach = NEAR.1 * spacing;
+            let to_bulk = bulk.distance(p.position[i], reach);
+            if to_bulk > reach {
+                return None;
+            }
             let (c, w) = view.project(p.position[i])?;
-            let d = water_distance(g, view, c, w, NEAR.1 * spacing);
+            let d = water_distance(g, view, c, w, reach).max(to_bulk);
             let near = 1.0 - smoothstep(NEAR.0 * spacing, NEAR.1 * spacing, d);
             // Foam keeps some neighbours; spray has none and is drawn as a droplet.
             let attached = smoothstep(0.4 * ratio, 0.8 * ratio, rel);

@@ -7,22 +7,30 @@ use glam::Vec3;
 use super::synthetic::{self, REST_DENSITY};
 use super::*;
 
-/// The foam discs of a calm tank (surface at z ≈ 0.22 m, spacing 0.02 m) with lone
-/// particles at heights `dz` (metres) over the surface, moving at `speed` (m/s).
-fn spray_discs(dz: &[f32], speed: f32) -> (Vec<draw::Disc>, f32) {
+/// The foam discs of a calm tank (surface at z ≈ 0.22 m, spacing 0.02 m, its particles
+/// at the rest density) with lone particles at `at` (metres) moving at `speed` (m/s), and
+/// `blobs` (centre, radius, metres) meshed as water beside the tank's surface, seen from
+/// the front at 1280×720.
+fn lone_discs(at: &[Vec3], speed: f32, blobs: &[(Vec3, f32)]) -> (Vec<draw::Disc>, f32) {
     let mut f = synthetic::calm_tank(160, 0.0);
-    let n = dz.len();
-    f.particles = crate::sim::Particles {
-        position: dz
-            .iter()
-            .enumerate()
-            .map(|(i, &d)| Vec3::new(0.2 + 0.15 * i as f32, 0.25, 0.222 + d))
-            .collect(),
-        velocity: vec![Vec3::new(speed, 0.0, 0.0); n],
+    for &(c, r) in blobs {
+        let blob = synthetic::icosphere(c, r, 2);
+        let base = f.mesh.positions.len() as u32;
+        f.mesh.positions.extend(blob.positions);
+        f.mesh.normals.extend(blob.normals);
+        f.mesh
+            .indices
+            .extend(blob.indices.iter().map(|t| t.map(|i| i + base)));
+    }
+    let p = &mut f.particles;
+    let first = p.id.iter().max().map_or(0, |m| m + 1);
+    for (k, &q) in at.iter().enumerate() {
+        p.position.push(q);
+        p.velocity.push(Vec3::new(speed, 0.0, 0.0));
         // Alone: only its own kernel weight.
-        density: vec![0.2 * REST_DENSITY; n],
-        id: (0..n as u32).collect(),
-    };
+        p.density.push(0.2 * REST_DENSITY);
+        p.id.push(first + k as u32);
+    }
     let cam = Camera::named(
         NamedView::Front,
         f.scene.domain_min,
@@ -36,8 +44,24 @@ fn spray_discs(dz: &[f32], speed: f32) -> (Vec<draw::Disc>, f32) {
     let mut discs = Vec::new();
     let sizes = (f.scene.particle_spacing, REST_DENSITY);
     let view = cam.view();
-    foam::foam_discs(&f.particles, &g, &view, &style, sizes, &mut discs);
+    let s = f.scene.particle_spacing;
+    let bulk = foam::Bulk::new(&f.particles, REST_DENSITY, style.foam_density_ratio, s);
+    let first = discs.len();
+    foam::foam_discs(&f.particles, (&g, &bulk), &view, &style, sizes, &mut discs);
+    // Only the added particles are isolated; the tank's own are at the rest density.
+    assert!(discs.len() - first <= at.len());
     (discs, view.focal_px)
+}
+
+/// [`lone_discs`] for lone particles at heights `dz` (metres) over the surface, spread
+/// along x, with no blobs.
+fn spray_discs(dz: &[f32], speed: f32) -> (Vec<draw::Disc>, f32) {
+    let at: Vec<Vec3> = dz
+        .iter()
+        .enumerate()
+        .map(|(i, &d)| Vec3::new(0.2 + 0.15 * i as f32, 0.25, 0.222 + d))
+        .collect();
+    lone_discs(&at, speed, &[])
 }
 
 #[test]
@@ -94,4 +118,33 @@ fn a_sphere_in_still_water_gets_intersection_foam() {
         "{around} foam discs around the sphere of {}",
         discs.len()
     );
+}
+
+#[test]
+fn spray_inside_its_own_tiny_blob_far_over_the_water_is_not_drawn() {
+    let s = 0.02;
+    // A cluster of spray meshed as a blob of its own 12 spacings over the surface: the
+    // image shows water right around it, but no bulk water is near.
+    let high = Vec3::new(0.5, 0.25, 0.222 + 12.0 * s);
+    let (discs, _) = lone_discs(&[high], 1.5, &[(high, 1.2 * s)]);
+    assert!(discs.is_empty(), "spray over its own blob drawn: {discs:?}");
+    // The same blob and droplet just over the surface is drawn.
+    let low = Vec3::new(0.5, 0.25, 0.222 + 0.8 * s);
+    let (discs, _) = lone_discs(&[low], 1.5, &[(low, 1.2 * s)]);
+    assert_eq!(discs.len(), 1, "{discs:?}");
+}
+
+#[test]
+fn isolated_particles_under_the_water_draw_no_foam_through_the_cutaway() {
+    let s = 0.02;
+    // Particles short of neighbours near the floor under fast water (a bore's floor layer),
+    // at the front face the cutaway shows: under 10 spacings of water, not foam.
+    let at: Vec<Vec3> = (0..4)
+        .map(|i| Vec3::new(0.2 + 0.2 * i as f32, 0.5 * s, 0.02))
+        .collect();
+    let (discs, _) = lone_discs(&at, 1.5, &[]);
+    assert!(discs.is_empty(), "foam under the water drawn: {discs:?}");
+    // The same particles floating at the surface are foam.
+    let top: Vec<Vec3> = at.iter().map(|p| p.with_z(0.222 + 0.3 * s)).collect();
+    assert_eq!(lone_discs(&top, 1.5, &[]).0.len(), 4);
 }

@@ -459,7 +459,9 @@ fn paint(
     }
     if style.foam {
         let sizes = (scene.particle_spacing, rest_density);
-        foam::foam_discs(particles, g, view, style, sizes, &mut discs);
+        let ratio = style.foam_density_ratio;
+        let bulk = foam::Bulk::new(particles, rest_density, ratio, scene.particle_spacing);
+        foam::foam_discs(particles, (g, &bulk), view, style, sizes, &mut discs);
         foam::contact_discs(&anchors, view, style, scene, &mut discs);
     }
     if !discs.is_empty() {

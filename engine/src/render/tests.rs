@@ -390,7 +390,8 @@ fn stage_timings() {
                 let mut discs = Vec::new();
                 crests::crest_discs(&anchors, &view, &style, (1.0, 0.015), &mut discs);
                 let sizes = (0.015, REST_DENSITY);
-                foam::foam_discs(&f.particles, &g, &view, &style, sizes, &mut discs);
+                let bulk = foam::Bulk::new(&f.particles, REST_DENSITY, 0.55, 0.015);
+                foam::foam_discs(&f.particles, (&g, &bulk), &view, &style, sizes, &mut discs);
                 let mut canvas = draw::Canvas {
                     colour: &mut colour,
                     g: &g,
