@@ -6,6 +6,9 @@
 //! cargo run --release -p toonwater-engine --example showcase_frames -- ckpt breaking_wave 44 49 ckpt
 //! cargo run --release -p toonwater-engine --example showcase_frames -- draw breaking_wave ckpt front 1920 1080 45,48 out
 //! ```
+//!
+//! `crop` cuts a region out of a PNG (to look at strokes at full size) and `strip FACTOR`
+//! puts frames side by side, each downscaled FACTOR times (the docs' strips).
 
 use std::error::Error;
 use std::path::Path;
@@ -18,7 +21,9 @@ use toonwater_engine::sim::Simulation;
 fn usage() -> ! {
     eprintln!(
         "usage: showcase_frames ckpt PRESET FIRST LAST DIR\n       \
-         showcase_frames draw PRESET DIR VIEW WIDTH HEIGHT F1,F2,.. OUT"
+         showcase_frames draw PRESET DIR VIEW WIDTH HEIGHT F1,F2,.. OUT\n       \
+         showcase_frames crop IN X Y W H OUT\n       \
+         showcase_frames strip FACTOR OUT IN1 IN2 .."
     );
     std::process::exit(2)
 }
@@ -73,6 +78,36 @@ fn main() -> Result<(), Box<dyn Error>> {
                 std::fs::write(&file, png)?;
                 eprintln!("{} in {:?}", file.display(), t.elapsed());
             }
+            Ok(())
+        }
+        Some("crop") if args.len() == 7 => {
+            let nums: Vec<u32> = args[2..6]
+                .iter()
+                .map(|a| a.parse())
+                .collect::<Result<_, _>>()?;
+            let img = image::open(&args[1])?.to_rgb8();
+            let part = image::imageops::crop_imm(&img, nums[0], nums[1], nums[2], nums[3]);
+            part.to_image().save(&args[6])?;
+            Ok(())
+        }
+        Some("strip") if args.len() >= 4 => {
+            // strip FACTOR OUT IN1 IN2 ...: the frames downscaled by FACTOR, side by side.
+            let factor: u32 = args[1].parse()?;
+            let frames = args[3..]
+                .iter()
+                .map(|f| {
+                    let img = image::open(f)?.to_rgb8();
+                    let (w, h) = (img.width() / factor, img.height() / factor);
+                    let filter = image::imageops::FilterType::Triangle;
+                    Ok(image::imageops::resize(&img, w, h, filter))
+                })
+                .collect::<Result<Vec<_>, Box<dyn Error>>>()?;
+            let (w, h) = (frames[0].width(), frames[0].height());
+            let mut strip = image::RgbImage::new(w * frames.len() as u32, h);
+            for (k, f) in frames.iter().enumerate() {
+                image::imageops::replace(&mut strip, f, (w * k as u32).into(), 0);
+            }
+            std::fs::write(&args[2], toonwater_engine::render::encode_png(&strip)?)?;
             Ok(())
         }
         _ => usage(),

@@ -11,6 +11,7 @@ use glam::Vec2;
 use super::anchor::Anchor;
 use super::camera::View;
 use super::draw::Disc;
+use super::foam::Bulk;
 use super::hash::{range, smoothstep, unit};
 use super::style::Style;
 
@@ -52,9 +53,11 @@ pub(crate) fn drawn_crests<'a>(
         .filter(|&(_, alpha)| alpha >= 0.02)
 }
 
-/// The discs of the crests on `anchors`, appended to `out`.
+/// The discs of the crests on `anchors` that have no bulk water over them, appended to
+/// `out`.
 pub(crate) fn crest_discs(
     anchors: &[Anchor],
+    bulk: &Bulk,
     view: &View,
     style: &Style,
     (extent, spacing): (f32, f32),
@@ -62,6 +65,10 @@ pub(crate) fn crest_discs(
 ) {
     let s = style.seed;
     for (a, alpha) in drawn_crests(anchors, style, extent, spacing) {
+        // A cutaway face deep in the water is no crest, however fast it runs.
+        if bulk.buried(a.position) {
+            continue;
+        }
         let px_per_m = view.focal_px / a.depth;
         let width = style.crest_size * extent * range(s, a.id, SALT + 1, 0.7, 1.3) * px_per_m;
         // Which way the crest faces on screen: the screen direction of the flow.

@@ -12,7 +12,8 @@
 //! "Water" here is the bulk of it (`Bulk`): cells holding a particle at the rest density
 //! or near it. A cluster of a few spray particles is meshed as a tiny blob of its own, so
 //! the image shows water around it; measured against the bulk instead, spray high over a
-//! splash's crown is far from water and goes. Foam also belongs at the free surface: a
+//! splash's crown is far from water: it keeps only a small droplet over its own blob, and
+//! spray the mesh does not show at all goes. Foam also belongs at the free surface: a
 //! particle with bulk water over it (under a fast bore, where the floor leaves particles
 //! short of neighbours) is not foam, even where a cutaway shows it.
 
@@ -34,6 +35,9 @@ const SALT: u32 = 0x3000;
 const CONTACT_SALT: u32 = 0x3100;
 /// Radius of a spray droplet, particle spacings.
 const DROPLET: f32 = 0.3;
+/// Radius of the disc over a droplet meshed on its own far from the bulk, particle
+/// spacings: about the blob the mesh draws for a few particles.
+const FLYING_DROPLET: f32 = 0.6;
 /// Spray and foam show within `NEAR.0` spacings of visible water and are gone past `NEAR.1`.
 const NEAR: (f32, f32) = (2.0, 4.0);
 /// Samples per side of the window searched for nearby water.
@@ -199,15 +203,23 @@ pub(crate) fn foam_discs(
             }
             let reach = NEAR.1 * spacing;
             let to_bulk = bulk.distance(p.position[i], reach);
-            if to_bulk > reach {
-                return None;
-            }
             let (c, w) = view.project(p.position[i])?;
-            let d = water_distance(g, view, c, w, reach).max(to_bulk);
-            let near = 1.0 - smoothstep(NEAR.0 * spacing, NEAR.1 * spacing, d);
-            // Foam keeps some neighbours; spray has none and is drawn as a droplet.
-            let attached = smoothstep(0.4 * ratio, 0.8 * ratio, rel);
-            let size = DROPLET + (style.foam_size - DROPLET) * attached;
+            let seen = water_distance(g, view, c, w, reach);
+            let (near, size) = if to_bulk > reach {
+                // Far from the bulk: only a flying droplet the mesh shows (a few particles
+                // meshed as a blob of their own) gets a disc, a small white one over it,
+                // so it reads as spray rather than as a dark speck of outline.
+                if seen > super::SURFACE_TOLERANCE * spacing {
+                    return None;
+                }
+                (1.0, FLYING_DROPLET)
+            } else {
+                let d = seen.max(to_bulk);
+                let near = 1.0 - smoothstep(NEAR.0 * spacing, NEAR.1 * spacing, d);
+                // Foam keeps some neighbours; spray has none and is drawn as a droplet.
+                let attached = smoothstep(0.4 * ratio, 0.8 * ratio, rel);
+                (near, DROPLET + (style.foam_size - DROPLET) * attached)
+            };
             let radius = size * spacing * range(style.seed, p.id[i], SALT, 0.7, 1.3);
             let r = isolated * moving * near * radius * view.focal_px / w;
             if r < 0.5 {

@@ -8,10 +8,15 @@ use super::synthetic::{self, REST_DENSITY};
 use super::*;
 
 /// The foam discs of a calm tank (surface at z ≈ 0.22 m, spacing 0.02 m, its particles
-/// at the rest density) with lone particles at `at` (metres) moving at `speed` (m/s), and
+/// at the rest density) with lone particles at `at` (metres) moving at `speed` (m/s) at
+/// `rel` times the rest density, and
 /// `blobs` (centre, radius, metres) meshed as water beside the tank's surface, seen from
 /// the front at 1280×720.
-fn lone_discs(at: &[Vec3], speed: f32, blobs: &[(Vec3, f32)]) -> (Vec<draw::Disc>, f32) {
+fn lone_discs(
+    at: &[Vec3],
+    (speed, rel): (f32, f32),
+    blobs: &[(Vec3, f32)],
+) -> (Vec<draw::Disc>, f32) {
     let mut f = synthetic::calm_tank(160, 0.0);
     for &(c, r) in blobs {
         let blob = synthetic::icosphere(c, r, 2);
@@ -27,8 +32,7 @@ fn lone_discs(at: &[Vec3], speed: f32, blobs: &[(Vec3, f32)]) -> (Vec<draw::Disc
     for (k, &q) in at.iter().enumerate() {
         p.position.push(q);
         p.velocity.push(Vec3::new(speed, 0.0, 0.0));
-        // Alone: only its own kernel weight.
-        p.density.push(0.2 * REST_DENSITY);
+        p.density.push(rel * REST_DENSITY);
         p.id.push(first + k as u32);
     }
     let cam = Camera::named(
@@ -61,7 +65,8 @@ fn spray_discs(dz: &[f32], speed: f32) -> (Vec<draw::Disc>, f32) {
         .enumerate()
         .map(|(i, &d)| Vec3::new(0.2 + 0.15 * i as f32, 0.25, 0.222 + d))
         .collect();
-    lone_discs(&at, speed, &[])
+    // Alone: only its own kernel weight.
+    lone_discs(&at, (speed, 0.2), &[])
 }
 
 #[test]
@@ -121,17 +126,25 @@ fn a_sphere_in_still_water_gets_intersection_foam() {
 }
 
 #[test]
-fn spray_inside_its_own_tiny_blob_far_over_the_water_is_not_drawn() {
+fn spray_on_its_own_tiny_blob_far_over_the_water_is_a_small_droplet() {
     let s = 0.02;
     // A cluster of spray meshed as a blob of its own 12 spacings over the surface: the
-    // image shows water right around it, but no bulk water is near.
+    // image shows water right around it, but no bulk water is near. Half-isolated (some
+    // neighbours), so near the bulk it would be a full foam blob.
     let high = Vec3::new(0.5, 0.25, 0.222 + 12.0 * s);
-    let (discs, _) = lone_discs(&[high], 1.5, &[(high, 1.2 * s)]);
-    assert!(discs.is_empty(), "spray over its own blob drawn: {discs:?}");
-    // The same blob and droplet just over the surface is drawn.
-    let low = Vec3::new(0.5, 0.25, 0.222 + 0.8 * s);
-    let (discs, _) = lone_discs(&[low], 1.5, &[(low, 1.2 * s)]);
+    let (discs, _) = lone_discs(&[high], (1.5, 0.45), &[(high, 1.2 * s)]);
     assert_eq!(discs.len(), 1, "{discs:?}");
+    let far = discs[0];
+    // The same particle at the surface is a foam blob: the flying droplet is smaller.
+    let low = Vec3::new(0.5, 0.25, 0.222 + 0.5 * s);
+    let (discs, _) = lone_discs(&[low], (1.5, 0.45), &[]);
+    let near = discs[0];
+    assert!(
+        far.r / far.depth < 0.85 * near.r / near.depth,
+        "far droplet {far:?} against foam {near:?}"
+    );
+    // Without a blob of its own (unmeshed spray) it goes.
+    assert!(lone_discs(&[high], (1.5, 0.45), &[]).0.is_empty());
 }
 
 #[test]
@@ -142,9 +155,9 @@ fn isolated_particles_under_the_water_draw_no_foam_through_the_cutaway() {
     let at: Vec<Vec3> = (0..4)
         .map(|i| Vec3::new(0.2 + 0.2 * i as f32, 0.5 * s, 0.02))
         .collect();
-    let (discs, _) = lone_discs(&at, 1.5, &[]);
+    let (discs, _) = lone_discs(&at, (1.5, 0.2), &[]);
     assert!(discs.is_empty(), "foam under the water drawn: {discs:?}");
     // The same particles floating at the surface are foam.
     let top: Vec<Vec3> = at.iter().map(|p| p.with_z(0.222 + 0.3 * s)).collect();
-    assert_eq!(lone_discs(&top, 1.5, &[]).0.len(), 4);
+    assert_eq!(lone_discs(&top, (1.5, 0.2), &[]).0.len(), 4);
 }

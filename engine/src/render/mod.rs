@@ -12,6 +12,7 @@
 mod anchor;
 pub mod camera;
 mod crests;
+mod curls;
 mod draw;
 mod error;
 mod foam;
@@ -447,32 +448,50 @@ fn paint(
     if let Some(p) = outline::OutlineParams::new(style, g.height) {
         outlines(g, canvas.colour, shader, &p);
     }
+    let spacing = scene.particle_spacing;
+    let bulk = (style.crests || style.curls || style.foam)
+        .then(|| foam::Bulk::new(particles, rest_density, style.foam_density_ratio, spacing));
     let mut discs = Vec::new();
-    if style.crests {
-        crests::crest_discs(
-            &anchors,
-            view,
-            style,
-            (extent, scene.particle_spacing),
-            &mut discs,
-        );
+    if let (true, Some(bulk)) = (style.crests, &bulk) {
+        crests::crest_discs(&anchors, bulk, view, style, (extent, spacing), &mut discs);
     }
-    if style.foam {
-        let sizes = (scene.particle_spacing, rest_density);
-        let ratio = style.foam_density_ratio;
-        let bulk = foam::Bulk::new(particles, rest_density, ratio, scene.particle_spacing);
-        foam::foam_discs(particles, (g, &bulk), view, style, sizes, &mut discs);
+    if let (true, Some(bulk)) = (style.foam, &bulk) {
+        let sizes = (spacing, rest_density);
+        foam::foam_discs(particles, (g, bulk), view, style, sizes, &mut discs);
         foam::contact_discs(&anchors, view, style, scene, &mut discs);
     }
+    let line = shader.base(raster::object::WATER) * style.outline_darken;
+    let ring = (0.5 * style.outline_width * style::Style::px_scale(g.height)).max(0.5);
+    let fill = style::rgb(style.palette.foam);
+    let test = draw::DepthTest {
+        tolerance,
+        water_only: false,
+    };
     if !discs.is_empty() {
-        let line = shader.base(raster::object::WATER) * style.outline_darken;
-        let ring = (0.5 * style.outline_width * style::Style::px_scale(g.height)).max(0.5);
-        let fill = style::rgb(style.palette.foam);
-        let test = draw::DepthTest {
-            tolerance,
-            water_only: false,
-        };
         draw::blobs(&mut canvas, &discs, ring, fill, line, test);
+    }
+    if let (true, Some(bulk)) = (style.curls, &bulk) {
+        let curls = curls::crest_curls(&anchors, (g, bulk, scene), view, style);
+        let width = style.curl_width * style::Style::px_scale(g.height);
+        let mut circles = Vec::new();
+        for c in &curls {
+            // White under the ink: the curl reads on dark water and on foam.
+            for (w, colour) in [(width + 2.0 * ring, fill), (width, line)] {
+                let pts: Vec<draw::StrokePoint> = c
+                    .line
+                    .iter()
+                    .map(|p| draw::StrokePoint {
+                        half: p.half * w,
+                        ..*p
+                    })
+                    .collect();
+                draw::stroke(&mut canvas, &pts, colour, 1.0, test);
+            }
+            circles.extend_from_slice(&c.circles);
+        }
+        if !circles.is_empty() {
+            draw::blobs(&mut canvas, &circles, ring, fill, line, test);
+        }
     }
 }
 

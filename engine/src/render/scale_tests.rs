@@ -34,6 +34,7 @@ fn widths_at(h: u32) -> (f32, f32) {
         ripples: false,
         crests: false,
         foam: false,
+        curls: false,
         outline_width: 0.0,
         ..Style::default()
     };

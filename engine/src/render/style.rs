@@ -111,6 +111,12 @@ pub struct Style {
     pub crest_density: f32,
     /// Crest width, domain units.
     pub crest_size: f32,
+    /// Draw an ink curl along crest edges, where fast water runs out over air.
+    pub curls: bool,
+    /// Curl loop radius, domain units (kept between 1.2 % and 5 % of the image height).
+    pub curl_size: f32,
+    /// Curl line width, pixels at [`REFERENCE_HEIGHT`] rows (scaled with the image height).
+    pub curl_width: f32,
     /// Draw foam and spray blobs for isolated particles.
     pub foam: bool,
     /// Particles below this fraction of the rest density are isolated (foam, spray).
@@ -144,6 +150,9 @@ impl Default for Style {
             crest_speed: 0.9,
             crest_density: 100.0,
             crest_size: 0.06,
+            curls: true,
+            curl_size: 0.02,
+            curl_width: 2.5,
             foam: true,
             foam_density_ratio: 0.55,
             foam_size: 0.9,
@@ -237,6 +246,8 @@ impl Style {
         in_range("crest_speed", self.crest_speed, 1e-3, 100.0)?;
         in_range("crest_density", self.crest_density, 0.0, 1e5)?;
         in_range("crest_size", self.crest_size, 1e-3, 0.5)?;
+        in_range("curl_size", self.curl_size, 1e-3, 0.2)?;
+        in_range("curl_width", self.curl_width, 0.1, 16.0)?;
         in_range("foam_density_ratio", self.foam_density_ratio, 0.0, 1.0)?;
         in_range("foam_size", self.foam_size, 0.05, 10.0)?;
         Ok(())

@@ -186,6 +186,7 @@ fn strokes_follow_their_anchor_particles() {
         ripple_density: 1e5,
         crests: false,
         foam: false,
+        curls: false,
         ..Style::default()
     };
     let (moved, expected) = stroke_shift(&ripples, at, Vec3::ZERO, step);
@@ -197,6 +198,7 @@ fn strokes_follow_their_anchor_particles() {
         crest_density: 1e5,
         ripples: false,
         foam: false,
+        curls: false,
         ..Style::default()
     };
     let (moved, expected) = stroke_shift(&crests, at, Vec3::new(2.0, 0.0, 0.5), step);
@@ -212,6 +214,7 @@ fn strokes_are_hidden_behind_nearer_surfaces() {
         ripple_density: 1e5,
         crest_density: 1e5,
         foam: false,
+        curls: false,
         ..Style::default()
     };
     let at = Vec3::new(0.45, 0.22, 0.21);
@@ -388,9 +391,9 @@ fn stage_timings() {
                 );
                 ts.push(Instant::now());
                 let mut discs = Vec::new();
-                crests::crest_discs(&anchors, &view, &style, (1.0, 0.015), &mut discs);
-                let sizes = (0.015, REST_DENSITY);
                 let bulk = foam::Bulk::new(&f.particles, REST_DENSITY, 0.55, 0.015);
+                crests::crest_discs(&anchors, &bulk, &view, &style, (1.0, 0.015), &mut discs);
+                let sizes = (0.015, REST_DENSITY);
                 foam::foam_discs(&f.particles, (&g, &bulk), &view, &style, sizes, &mut discs);
                 let mut canvas = draw::Canvas {
                     colour: &mut colour,
@@ -511,6 +514,7 @@ fn simulated_resting_tank_frames_differ_in_under_half_a_percent_of_pixels() {
             ripples: false,
             crests: false,
             foam: false,
+            curls: false,
             ..style.clone()
         };
         render_frame(&resting_surface(p, &scene), p, &scene, &cam, &plain, rest).expect("renders")
