@@ -168,8 +168,9 @@ fn curl_shape(a: &Anchor, view: &View, style: &Style, extent: f32) -> Option<Cur
     let facing = if dx < 0.0 { -1.0 } else { 1.0 };
     let origin = curl_point(b_px, THETA_AT_EDGE);
     let to_screen = |p: Vec2| a.screen + Vec2::new(facing * (p.x - origin.x), origin.y - p.y);
-    // Lifted towards the eye by the curl size, so the water it hangs on does not cut it.
-    let depth = a.depth - b;
+    // Lifted towards the eye by three curl sizes, so neither the water it hangs on nor
+    // the crest's nearer face cuts the line into pieces (a broken curl reads as noise).
+    let depth = a.depth - 3.0 * b;
     let line = (0..POINTS)
         .map(|k| {
             let u = k as f32 / (POINTS - 1) as f32;
@@ -249,8 +250,43 @@ mod crest_tests {
     }
 
     fn camera(f: &synthetic::SyntheticFrame) -> Camera {
+        camera_at(f, 720)
+    }
+
+    fn camera_at(f: &synthetic::SyntheticFrame, h: u32) -> Camera {
         let (lo, hi) = (f.scene.domain_min, f.scene.domain_max);
-        Camera::named(NamedView::Front, lo, hi, 1280, 720)
+        Camera::named(NamedView::Front, lo, hi, h * 16 / 9, h)
+    }
+
+    #[test]
+    fn the_curl_scales_with_the_image_height() {
+        let f = bore(0.01, 2.0);
+        let ink = |h: u32| {
+            let cam = camera_at(&f, h);
+            let draw = |curls: bool| {
+                let style = Style {
+                    curls,
+                    ..Style::default()
+                };
+                render_frame(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY)
+                    .expect("renders")
+            };
+            let (with, without) = (draw(true), draw(false));
+            // Summed largest channel change: linear in coverage, so area / image area.
+            let sum: u64 = with
+                .pixels()
+                .zip(without.pixels())
+                .map(|(a, b)| (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap_or(0) as u64)
+                .sum();
+            sum as f32 / 255.0 / (with.width() * with.height()) as f32
+        };
+        let v = [ink(360), ink(1080), ink(2160)];
+        eprintln!("curl ink / image area at 360, 1080, 2160 rows: {v:?}");
+        let (lo, hi) = (
+            v.iter().copied().fold(f32::MAX, f32::min),
+            v.iter().copied().fold(0.0, f32::max),
+        );
+        assert!(lo > 0.0 && hi / lo < 1.25, "{v:?}");
     }
 
     /// The curls of frame `f` from the front.
