@@ -54,12 +54,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
         Some("draw") if args.len() == 8 => {
             let (name, dir, out) = (&args[1], &args[2], &args[7]);
-            let view = match args[3].as_str() {
-                "front" => NamedView::Front,
-                "top" => NamedView::Top,
-                "three_quarter" => NamedView::ThreeQuarter,
-                _ => usage(),
-            };
+            let view = NamedView::parse(&args[3]).unwrap_or_else(|| usage());
             let (width, height): (u32, u32) = (args[4].parse()?, args[5].parse()?);
             std::fs::create_dir_all(out)?;
             for f in args[6].split(',') {

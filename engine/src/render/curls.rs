@@ -271,14 +271,7 @@ mod crest_tests {
                 render_frame(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY)
                     .expect("renders")
             };
-            let (with, without) = (draw(true), draw(false));
-            // Summed largest channel change: linear in coverage, so area / image area.
-            let sum: u64 = with
-                .pixels()
-                .zip(without.pixels())
-                .map(|(a, b)| (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap_or(0) as u64)
-                .sum();
-            sum as f32 / 255.0 / (with.width() * with.height()) as f32
+            crate::render::scale_tests::inked(&draw(true), &draw(false))
         };
         let v = [ink(360), ink(1080), ink(2160)];
         eprintln!("curl ink / image area at 360, 1080, 2160 rows: {v:?}");

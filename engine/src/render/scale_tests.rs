@@ -8,7 +8,7 @@ use super::*;
 /// The ink a pass puts on the image, as a fraction of its area: the sum over pixels of
 /// the largest channel change (in [0, 1]), which is linear in a line's coverage. Lines
 /// scale in length with the image, so this is proportional to line width / image height.
-fn inked(with: &RgbImage, without: &RgbImage) -> f32 {
+pub(super) fn inked(with: &RgbImage, without: &RgbImage) -> f32 {
     let ink: u64 = with
         .pixels()
         .zip(without.pixels())

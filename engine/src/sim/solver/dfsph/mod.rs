@@ -443,21 +443,10 @@ impl Dfsph {
         let p = &self.params;
         let walls = &self.walls;
         let mirror = &self.mirror;
-        // With nothing moving the rates stay empty: one empty chunk per density chunk.
-        let rate_chunks: Vec<&mut [f32]> = if self.wall_rate.is_empty() {
-            (0..n.div_ceil(CHUNK))
-                .map(|_| <&mut [f32]>::default())
-                .collect()
-        } else {
-            self.wall_rate.chunks_mut(CHUNK).collect()
-        };
-        let target_chunks: Vec<&mut [f32]> = if self.target.is_empty() {
-            (0..n.div_ceil(CHUNK))
-                .map(|_| <&mut [f32]>::default())
-                .collect()
-        } else {
-            self.target.chunks_mut(CHUNK).collect()
-        };
+        // With nothing moving the rates stay empty, and so do the bounds of a clamped
+        // surface.
+        let rate_chunks = optional_chunks(&mut self.wall_rate, n);
+        let target_chunks = optional_chunks(&mut self.target, n);
         density
             .par_chunks_mut(CHUNK)
             .zip(self.inv_d.par_chunks_mut(CHUNK))
@@ -575,5 +564,17 @@ impl Dfsph {
             .fold(0.0, f32::max);
         v.copy_from_slice(&self.v_tmp);
         a2
+    }
+}
+
+/// `v` in chunks of [`CHUNK`], or, where the optional per-particle array `v` is empty,
+/// one empty chunk per density chunk of `n` particles.
+fn optional_chunks(v: &mut [f32], n: usize) -> Vec<&mut [f32]> {
+    if v.is_empty() {
+        (0..n.div_ceil(CHUNK))
+            .map(|_| <&mut [f32]>::default())
+            .collect()
+    } else {
+        v.chunks_mut(CHUNK).collect()
     }
 }
