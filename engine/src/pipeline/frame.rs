@@ -110,7 +110,10 @@ impl FrameRenderer {
             return Ok(out);
         }
         let t = Instant::now();
-        let velocities = spec.speeds.then_some(p.velocity.as_slice());
+        // Only the mesh and the `.glb` carry speeds; the image never reads them, and they
+        // cost a second field pass over the vertices' edges.
+        let carried = want.mesh || want.glb;
+        let velocities = (spec.speeds && carried).then_some(p.velocity.as_slice());
         let mesh = extract(&p.position, velocities, &spec.surface)?;
         out.times.surface = t.elapsed();
         if want.glb {

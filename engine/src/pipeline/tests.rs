@@ -76,6 +76,10 @@ fn every_output_is_the_bytes_of_the_stages_called_by_hand() {
         assert_eq!(out.glb, Some(glb));
         assert_eq!(out.image, Some(image));
         assert_eq!(out.png, Some(png));
+        // An image alone is drawn from a mesh made without speeds (the image reads none):
+        // the same bytes as with them.
+        let alone = pipeline.draw(Outputs::PNG).expect("draws");
+        assert_eq!(alone.png, out.png);
         pipeline.recycle(out.image.expect("asked for"));
         pipeline.advance().expect("steps");
     }

@@ -263,8 +263,10 @@ fn kernels(
     out
 }
 
-/// Lanes of one step of the neighbour sums (one SSE vector).
-const LANES: usize = 4;
+/// Lanes of one step of the neighbour sums: one AVX2 vector, or two SSE ones. The lane
+/// count, not the instruction set, fixes the order of the sums, so every CPU gets the same
+/// bits.
+const LANES: usize = 8;
 
 /// The binned particles' positions, by coordinate, so a run of candidates is three
 /// contiguous slices.
@@ -406,7 +408,28 @@ struct Neighbourhood {
 }
 
 impl Neighbourhood {
+    /// The moments of the candidates in `runs` within `r` (m) of `x`, through the widest
+    /// instructions this CPU has (the same bits on every path).
     fn of(x: Vec3, near: &Binned, runs: &[Range<usize>], r: f32) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU runs AVX2, checked just above.
+            return unsafe { Self::of_avx2(x, near, runs, r) };
+        }
+        Self::sums(x, near, runs, r)
+    }
+
+    /// [`Neighbourhood::sums`] compiled for AVX2: one vector a step instead of two.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn of_avx2(x: Vec3, near: &Binned, runs: &[Range<usize>], r: f32) -> Self {
+        Self::sums(x, near, runs, r)
+    }
+
+    /// The moments, in the instructions of the caller (inlined): the reference the AVX2
+    /// path is tested against.
+    #[inline(always)]
+    fn sums(x: Vec3, near: &Binned, runs: &[Range<usize>], r: f32) -> Self {
         let (r2, inv_r) = (r * r, 1.0 / r);
         // Lane sums of count, Σw, Σw d (3) and Σw d dᵀ (6), LANES candidates at a time.
         let mut acc = [[0.0f32; LANES]; 11];
@@ -600,7 +623,8 @@ mod tests {
     /// The ball's runs hold every neighbour within r that the whole 5 × 5 × 5 cube holds
     /// (the same count) and give the same moments to rounding (the lanes add in another
     /// order), for particles inside a jittered block, on its faces, edges and corners, and
-    /// scattered ones; and they visit fewer candidates.
+    /// scattered ones; and they visit fewer candidates. The AVX2 path (where the CPU has
+    /// it) gives the plain path's bits.
     #[test]
     fn the_ball_runs_find_every_neighbour() {
         let s = 0.02;
@@ -643,6 +667,13 @@ mod tests {
                     Neighbourhood::of(x, &near, &ball, r),
                 );
                 assert_eq!(a.count, b.count, "particle {i} at {x}");
+                // Whatever path `of` took, the plain instructions give the same bits.
+                let plain = Neighbourhood::sums(x, &near, &ball, r);
+                assert_eq!(
+                    (b.count, b.mean, b.cov),
+                    (plain.count, plain.mean, plain.cov),
+                    "particle {i}: the vector path's bits"
+                );
                 assert!((a.mean - b.mean).length() < 1e-5 * r, "particle {i}");
                 for (u, v) in a.cov.iter().zip(b.cov) {
                     assert!((u - v).abs() < 1e-5 * f64::from(r * r), "particle {i}");

@@ -11,8 +11,11 @@ use super::anisotropy::Ellipsoid;
 use super::field::{Lattice, SIDE, ceil, floor};
 use crate::sim::kernels::poly6_cube;
 
-/// Points added per chunk of a row (one SSE vector).
-const LANES: usize = 4;
+/// Points added per chunk of a row: one AVX2 vector, or two SSE ones (each point's term is
+/// computed alone, so the width changes no bit).
+const LANES: usize = 8;
+/// Rows whose span is set up together.
+const ROW_GROUP: usize = 4;
 
 /// Grid points (inclusive, global indices) an ellipsoid may reach: its support's bounding box
 /// widened to whole points, plus one, so rounding never drops a point with a non-zero term.
@@ -28,7 +31,9 @@ pub(crate) fn reach(e: &Ellipsoid, lattice: &Lattice) -> (IVec3, IVec3) {
 
 /// Adds `weight · e.scale · P(|G (x − c)|)` to `out` (a block's stored points, x fastest,
 /// stored point 0 at global index `base`) at the points inside `e`'s support; with `rows`,
-/// only on the rows of stored points where `rows[z * SIDE + y]` is non-zero.
+/// only on the rows of stored points where `rows[z * SIDE + y]` is non-zero. Inlined, so
+/// it runs in the instructions its caller is compiled for (see `BlockField::fill`).
+#[inline(always)]
 pub(crate) fn splat_ellipsoid(
     out: &mut [f32],
     base: IVec3,
@@ -68,14 +73,14 @@ pub(crate) fn splat_ellipsoid(
         let bz = cell * (axx * dx0 + axz * dz);
         let by = cell * axy;
         let (ya, yb) = (y0.max(clo.y), y1.min(chi.y));
-        // Rows in groups of LANES: the set-up (a square root and two roundings a row) runs
+        // Rows in groups of ROW_GROUP: the set-up (a square root and two roundings a row) runs
         // on all of a group's rows at once, where one row at a time it was most of a
         // kernel's cost; every value is the one the row alone would get.
         let mut y = ya;
         while y <= yb {
-            let mut span = [(0i32, -1i32); LANES];
-            let (mut bs, mut cs) = ([0.0f32; LANES], [0.0f32; LANES]);
-            for i in 0..LANES {
+            let mut span = [(0i32, -1i32); ROW_GROUP];
+            let (mut bs, mut cs) = ([0.0f32; ROW_GROUP], [0.0f32; ROW_GROUP]);
+            for i in 0..ROW_GROUP {
                 let dy = lattice.coord(y + i as i32) - e.centre.y;
                 // |G d|² < 1 for k between the roots of a k² + 2 b k + c = 0.
                 let b = bz + by * dy;
@@ -107,7 +112,7 @@ pub(crate) fn splat_ellipsoid(
                     w,
                 );
             }
-            y += LANES as i32;
+            y += ROW_GROUP as i32;
         }
     }
 }

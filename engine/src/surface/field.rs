@@ -174,8 +174,9 @@ pub struct Sources<'a> {
 }
 
 /// Lanes of one splat chunk: a row of a particle's support is added in chunks of this many
-/// points (one SSE vector), so the inner loop has a fixed trip count and no scalar tail.
-const LANES: usize = 4;
+/// points (one AVX2 vector, or two SSE ones), so the inner loop has a fixed trip count and
+/// no scalar tail. Each point's term is computed alone, so the width changes no bit.
+const LANES: usize = 8;
 /// Entries of a block's sample arrays: its `SIDE³` points, plus room for the last chunk of
 /// a row that starts near the end of the last row.
 const STORED: usize = SIDE * SIDE * SIDE + 2 * LANES;
@@ -223,7 +224,7 @@ impl Footprint {
 
     /// Sets this to the stored points of the block with stored point 0 at global index
     /// `base` that a particle at `p` reaches; false when it reaches none.
-    #[inline]
+    #[inline(always)]
     fn reset(&mut self, base: IVec3, p: Vec3, lattice: &Lattice) -> bool {
         let (lo, hi) = lattice.support(p);
         let (lo, hi) = (lo.max(base), hi.min(base + SIDE as i32 - 1));
@@ -263,7 +264,33 @@ impl BlockField {
     /// Samples the colour field of block `block` from the particles that reach it
     /// (`members`, ascending); `factors` scale particles' volumes (see [`super::spray`]).
     /// With `particles.speeds`, also sizes `speed` for [`BlockField::fill_speeds`].
+    /// Runs in AVX2 instructions where the CPU has them (the same bits as without).
     pub fn fill(&mut self, block: IVec3, members: &[u32], particles: Sources, lattice: &Lattice) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU runs AVX2, checked just above.
+            return unsafe { self.fill_avx2(block, members, particles, lattice) };
+        }
+        self.fill_plain(block, members, particles, lattice);
+    }
+
+    /// [`BlockField::fill_plain`] compiled for AVX2: the splats' chunks are one vector.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn fill_avx2(
+        &mut self,
+        block: IVec3,
+        members: &[u32],
+        particles: Sources,
+        lattice: &Lattice,
+    ) {
+        self.fill_plain(block, members, particles, lattice);
+    }
+
+    /// [`BlockField::fill`] in the instructions of its caller (inlined): the reference the
+    /// AVX2 path is tested against.
+    #[inline(always)]
+    fn fill_plain(&mut self, block: IVec3, members: &[u32], particles: Sources, lattice: &Lattice) {
         self.block = block;
         self.values.clear();
         self.values.resize(STORED, 0.0);
@@ -300,7 +327,38 @@ impl BlockField {
     /// but only along the rows of stored points where `rows[z * SIDE + y]` (bit x) marks a
     /// point that will be read: speeds are wanted only at the ends of edges that carry a
     /// vertex, a thin shell of the block, so most particles' rows are skipped.
+    /// Runs in AVX2 instructions where the CPU has them (the same bits as without).
     pub fn fill_speeds(
+        &mut self,
+        members: &[u32],
+        particles: Sources,
+        lattice: &Lattice,
+        rows: &[u64],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU runs AVX2, checked just above.
+            return unsafe { self.fill_speeds_avx2(members, particles, lattice, rows) };
+        }
+        self.fill_speeds_plain(members, particles, lattice, rows);
+    }
+
+    /// [`BlockField::fill_speeds_plain`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn fill_speeds_avx2(
+        &mut self,
+        members: &[u32],
+        particles: Sources,
+        lattice: &Lattice,
+        rows: &[u64],
+    ) {
+        self.fill_speeds_plain(members, particles, lattice, rows);
+    }
+
+    /// [`BlockField::fill_speeds`] in the instructions of its caller (inlined).
+    #[inline(always)]
+    fn fill_speeds_plain(
         &mut self,
         members: &[u32],
         particles: Sources,
@@ -525,6 +583,62 @@ mod tests {
         let peak = iso.values[..n].iter().fold(0.0f32, |m, &v| m.max(v));
         assert!(peak > 0.5, "the cloud reaches the block: {peak}");
         assert!(worst < 1e-5, "largest difference {worst}");
+    }
+
+    /// The AVX2 fill (where the CPU has it) gives the plain fill's bits, colour field and
+    /// speeds, with round and stretched kernels mixed.
+    #[test]
+    fn the_vector_fill_gives_the_plain_bits() {
+        let spacing = 0.02;
+        let h = 2.0 * spacing;
+        let lattice = Lattice::new(spacing / 2.0, h, spacing * spacing * spacing);
+        let positions: Vec<Vec3> = (0..600)
+            .map(|i| {
+                let t = i as f32;
+                Vec3::new((t * 0.37).sin(), (t * 0.73).cos(), (t * 0.11).sin()) * 0.12
+            })
+            .collect();
+        let kernels: Vec<Ellipsoid> = positions
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                if i % 3 == 0 {
+                    return Ellipsoid::round(p, h);
+                }
+                let t = i as f32;
+                let rotation = glam::Mat3::from_quat(glam::Quat::from_euler(
+                    glam::EulerRot::ZYX,
+                    t * 0.7,
+                    t * 1.3,
+                    t * 0.4,
+                ));
+                Ellipsoid::from_axes(p, rotation, [1.8, 1.0, 0.55], h)
+            })
+            .collect();
+        let speeds: Vec<f32> = (0..positions.len()).map(|i| 0.01 * i as f32).collect();
+        let members: Vec<u32> = (0..positions.len() as u32).collect();
+        let sources = Sources {
+            positions: &positions,
+            speeds: Some(&speeds),
+            factors: None,
+            kernels: Some(&kernels),
+        };
+        let rows = vec![u64::MAX >> (64 - SIDE); SIDE * SIDE];
+        let (mut a, mut b) = (BlockField::default(), BlockField::default());
+        a.fill(IVec3::ZERO, &members, sources, &lattice);
+        a.fill_speeds(&members, sources, &lattice, &rows);
+        b.fill_plain(IVec3::ZERO, &members, sources, &lattice);
+        b.fill_speeds_plain(&members, sources, &lattice, &rows);
+        assert!(
+            a.values.iter().any(|&v| v > 0.5),
+            "the cloud reaches the block"
+        );
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert!(
+            bits(&a.values) == bits(&b.values),
+            "colour field bits differ"
+        );
+        assert!(bits(&a.speed) == bits(&b.speed), "speed field bits differ");
     }
 
     #[test]
