@@ -25,6 +25,10 @@ pub struct Args {
     /// Directory the CSV, plot and table go to (created if missing).
     #[arg(long)]
     out: std::path::PathBuf,
+    /// Also write the outputs for the run so far every this many simulated seconds, so a
+    /// long run that is stopped leaves its longest prefix (each write replaces the last).
+    #[arg(long)]
+    write_every: Option<f64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -43,6 +47,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.duration > 0.0 && args.duration <= 10.0) {
         anyhow::bail!("--duration {}: want (0, 10] s", args.duration);
     }
+    let every = args.write_every.unwrap_or(f64::INFINITY);
+    if every.is_nan() || every <= 0.0 {
+        anyhow::bail!("--write-every {every}: want a positive number of seconds");
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create --out {}", args.out.display()))?;
     let scene = spheric2::scene(method, quality);
@@ -53,23 +61,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         spheric2::spacing(quality),
         args.duration
     );
-    let run = spheric2::run(&scene, args.duration)
-        .with_context(|| format!("spheric2 {} {}", args.solver, args.quality))?;
     let exp = Experiment::marin();
-    let scores = spheric2::score(&run.series, &exp);
     let stem = format!("spheric2_{}_{}", args.solver, args.quality);
-    let table = table(&args.solver, &args.quality, &run, &scores);
+    let run = spheric2::run_reporting(&scene, args.duration, every, |prefix| {
+        // A failed prefix write is reported and the run goes on: the whole run's write
+        // at the end reports its own failure.
+        if let Err(e) = write_outputs(&args, &stem, prefix, &exp, false) {
+            eprintln!("warning: the outputs at {:.2} s: {e:#}", prefix.simulated);
+        }
+    })
+    .with_context(|| format!("spheric2 {} {}", args.solver, args.quality))?;
+    write_outputs(&args, &stem, &run, &exp, true)
+}
+
+/// Scores `run`, prints its table and writes its CSV, table and plot under `--out`,
+/// naming each file written when `verbose`.
+fn write_outputs(
+    args: &Args,
+    stem: &str,
+    run: &Run,
+    exp: &Experiment,
+    verbose: bool,
+) -> anyhow::Result<()> {
+    let scores = spheric2::score(&run.series, exp);
+    let table = table(&args.solver, &args.quality, run, &scores);
     print!("{table}");
     let write = |ext: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let path = args.out.join(format!("{stem}.{ext}"));
         std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
-        println!("wrote {}", path.display());
+        if verbose {
+            println!("wrote {}", path.display());
+        }
         Ok(())
     };
     write("csv", run.series.to_csv().as_bytes())?;
     write("md", table.as_bytes())?;
     let title = format!("SPHERIC test 2, {} {}", args.solver, args.quality);
-    let img = super::validate_plot::plot(&title, &run.series, &exp);
+    let img = super::validate_plot::plot(&title, &run.series, exp);
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .context("cannot encode the plot")?;

@@ -124,21 +124,41 @@ pub struct Run {
 
 /// Simulates `scene` for `duration` seconds, recording its probes.
 pub fn run(scene: &Scene, duration: f64) -> Result<Run, SimError> {
+    run_reporting(scene, duration, f64::INFINITY, |_| {})
+}
+
+/// [`run`], handing `report` the run so far every `every` simulated seconds (rounded to
+/// whole frames) before the end, so that a run stopped part way leaves its longest
+/// prefix: a `final` run is an hour of 2 cores.
+pub fn run_reporting(
+    scene: &Scene,
+    duration: f64,
+    every: f64,
+    mut report: impl FnMut(&Run),
+) -> Result<Run, SimError> {
     let mut sim = Simulation::from_scene(scene, &crate::scene::Limits::default())
         .expect("the spheric_test2 scene is valid");
-    let frames = (duration / scene.solver.frame_dt as f64).round() as u64;
+    let frame_dt = scene.solver.frame_dt as f64;
+    let frames = (duration / frame_dt).round() as u64;
+    let report_frames = (every / frame_dt).round().max(1.0);
     let started = Instant::now();
     let mut substeps = 0;
-    for _ in 0..frames {
-        substeps += sim.step_frame()?.substeps as u64;
-    }
-    Ok(Run {
-        series: sim.take_probes().expect("the preset has probes"),
+    let so_far = |sim: &Simulation, series: ProbeSeries, substeps| Run {
+        series,
         particles: sim.particles().len(),
         simulated: sim.time(),
         wall: started.elapsed().as_secs_f64(),
         substeps,
-    })
+    };
+    for frame in 1..=frames {
+        substeps += sim.step_frame()?.substeps as u64;
+        if frame < frames && frame as f64 % report_frames == 0.0 {
+            let series = sim.probes().expect("the preset has probes").clone();
+            report(&so_far(&sim, series, substeps));
+        }
+    }
+    let series = sim.take_probes().expect("the preset has probes");
+    Ok(so_far(&sim, series, substeps))
 }
 
 /// The scores of one run against the experiment.
@@ -275,6 +295,25 @@ mod tests {
         assert_eq!(impact_peak(&time, &p), (12_000.0, 0.45));
         let (v, t) = impact_peak(&time[100..], &p[100..]);
         assert!(v.is_nan() && t.is_nan(), "no sample in the window");
+    }
+
+    #[test]
+    fn a_reported_run_hands_over_prefixes_of_the_whole_run() {
+        let mut scene = scene(SolverMethod::Dfsph, Quality::Draft);
+        scene.solver.frame_dt = 0.002;
+        let mut prefixes = Vec::new();
+        let whole = run_reporting(&scene, 0.008, 0.004, |r| prefixes.push(r.clone())).unwrap();
+        assert_eq!(prefixes.len(), 1, "one report before the end, none at it");
+        let p = &prefixes[0];
+        assert!((p.simulated - 0.004).abs() < 1e-9 && p.substeps < whole.substeps);
+        let rows = p.series.time.len();
+        assert!(rows > 0 && rows < whole.series.time.len());
+        assert_eq!(p.series.time[..], whole.series.time[..rows]);
+        let bits =
+            |v: &[Vec<f32>]| -> Vec<u32> { v.iter().flatten().map(|x| x.to_bits()).collect() };
+        assert_eq!(bits(&p.series.values), bits(&whole.series.values[..rows]));
+        let plain = run(&scene, 0.008).unwrap().series;
+        assert_eq!(bits(&plain.values), bits(&whole.series.values));
     }
 
     #[test]
