@@ -235,6 +235,40 @@ impl<K: BoundaryKernel> Akinci2012<K> {
     /// The walls' and still obstacles' share.
     #[inline]
     fn still_at(&self, x: Vec3) -> (f32, Vec3) {
+        let mut sum = (0.0f32, Vec3::ZERO);
+        self.still_points(x, |b| self.add_point(x, b, &mut sum));
+        sum
+    }
+
+    /// [`Self::at_with_rate`]'s first two values and Σ_b W₂(x − x_b) of a second kernel
+    /// `other` (the same h) over the same points, in one sweep of the lattice: the sums,
+    /// bit for bit, of this solid and of one with the same geometry and `other`'s kernel.
+    /// For a solid without moving obstacles.
+    #[inline]
+    pub(crate) fn still_at_with<K2: BoundaryKernel>(
+        &self,
+        x: Vec3,
+        other: &K2,
+    ) -> (f32, Vec3, f32) {
+        debug_assert!(!self.has_moving() && other.h() == self.kernel.h());
+        let mut sum = (0.0f32, Vec3::ZERO, 0.0f32);
+        let h = self.kernel.h();
+        self.still_points(x, |b| {
+            let d = x - b;
+            let r = d.length();
+            if r < h {
+                sum.0 += self.kernel.w(r);
+                sum.1 += self.kernel.grad(d, r);
+                sum.2 += other.w(r);
+            }
+        });
+        sum
+    }
+
+    /// Calls `visit` with every lattice point of the walls and still obstacles within
+    /// reach of `x` (some beyond h), in a fixed order.
+    #[inline]
+    fn still_points(&self, x: Vec3, mut visit: impl FnMut(Vec3)) {
         let h = self.kernel.h();
         let near_wall = self.walls
             && (0..3).any(|a| {
@@ -242,7 +276,7 @@ impl<K: BoundaryKernel> Akinci2012<K> {
             });
         let near: Vec<&Obstacle> = self.obstacles.iter().filter(|o| gap(o, x) < h).collect();
         if !near_wall && near.is_empty() {
-            return (0.0, Vec3::ZERO);
+            return;
         }
         // Per axis: the lattice coordinates within h, and whether each is in the solid.
         let mut coords = [[(0.0f32, false); MAX_AXIS]; 3];
@@ -255,7 +289,6 @@ impl<K: BoundaryKernel> Akinci2012<K> {
                 counts[a] += 1;
             });
         }
-        let mut sum = (0.0f32, Vec3::ZERO);
         for &(cx, sx) in &coords[0][..counts[0]] {
             for &(cy, sy) in &coords[1][..counts[1]] {
                 for &(cz, sz) in &coords[2][..counts[2]] {
@@ -267,12 +300,11 @@ impl<K: BoundaryKernel> Akinci2012<K> {
                         near.iter().any(|o| o.contains(b))
                     };
                     if solid {
-                        self.add_point(x, b, &mut sum);
+                        visit(b);
                     }
                 }
             }
         }
-        sum
     }
 }
 
@@ -348,6 +380,56 @@ mod tests {
             (t / bulk - 1.0).abs() < 1e-4,
             "beside the box: {t} vs {bulk}"
         );
+    }
+
+    /// A second kernel of the same h, for the one-sweep sums.
+    #[derive(Clone, Copy, Debug)]
+    struct Tent(f32);
+
+    impl BoundaryKernel for Tent {
+        fn h(&self) -> f32 {
+            self.0
+        }
+        fn w(&self, r: f32) -> f32 {
+            self.0 - r
+        }
+        fn grad(&self, _d: Vec3, _r: f32) -> Vec3 {
+            Vec3::ZERO
+        }
+    }
+
+    #[test]
+    fn one_sweep_gives_the_bits_of_the_two_solids_it_stands_for() {
+        let obstacle = Obstacle::Sphere {
+            center: [0.5, 0.5, 0.1],
+            radius: 0.08,
+            motion: None,
+        };
+        let solid = walls(vec![obstacle.clone()], true);
+        let tent = Akinci2012::new(Vec3::ZERO, Vec3::ONE, true, &[obstacle], 0.01, Tent(0.02));
+        let mut near = 0;
+        for i in 0..4000 {
+            let f = i as f32;
+            let x = Vec3::new(
+                (f * 0.37).fract(),
+                (f * 0.61).fract(),
+                (f * 0.113).fract() * 0.3,
+            );
+            let (w, g, t) = solid.still_at_with(x, &Tent(0.02));
+            let (w0, g0) = solid.at(x);
+            let t0 = tent.at(x).0;
+            assert_eq!(
+                (w.to_bits(), t.to_bits()),
+                (w0.to_bits(), t0.to_bits()),
+                "{x}"
+            );
+            assert_eq!(
+                g.to_array().map(f32::to_bits),
+                g0.to_array().map(f32::to_bits)
+            );
+            near += (w > 0.0) as usize;
+        }
+        assert!(near > 100, "{near} points near the solid");
     }
 
     #[test]

@@ -85,6 +85,8 @@ pub(crate) struct MullerWalls {
     solid: Akinci2012<Poly6Spiky>,
     /// The still part of the solid, summed with the viscosity Laplacian.
     still: Akinci2012<ViscosityLaplacian>,
+    /// The friction's kernel, for the one sweep that serves both sums when nothing moves.
+    friction: ViscosityLaplacian,
     /// Σ_b ∇²W_visc(x_i − x_b), 1/m⁵, per particle, of the last
     /// [`MullerWalls::add_density`].
     lap: Vec<f32>,
@@ -121,6 +123,7 @@ impl MullerWalls {
                 spacing,
                 ViscosityLaplacian(kernels),
             ),
+            friction: ViscosityLaplacian(kernels),
             lap: Vec::new(),
             grad: Vec::new(),
         }
@@ -148,7 +151,10 @@ impl MullerWalls {
     ) {
         self.grad.resize(positions.len(), Vec3::ZERO);
         self.lap.resize(positions.len(), 0.0);
-        let (solid, still) = (&self.solid, &self.still);
+        let (solid, still, friction) = (&self.solid, &self.still, &self.friction);
+        // Without moving obstacles the still solid is the solid: one lattice sweep gives
+        // both sums, with the bits of two.
+        let one_sweep = !solid.has_moving();
         let volume = mass / rest_density;
         density
             .par_chunks_mut(CHUNK)
@@ -158,13 +164,23 @@ impl MullerWalls {
             .for_each(|(c, ((rho, g), lap))| {
                 for (k, ((rho, g), lap)) in rho.iter_mut().zip(g).zip(lap).enumerate() {
                     let x = positions[c * CHUNK + k];
-                    let (w, grad, _) = solid.at_with_rate(x);
+                    let (w, grad, friction_sum) = if one_sweep {
+                        solid.still_at_with(x, friction)
+                    } else {
+                        let (w, grad, _) = solid.at_with_rate(x);
+                        let f = if grad == Vec3::ZERO {
+                            0.0
+                        } else {
+                            still.at_with_rate(x).0
+                        };
+                        (w, grad, f)
+                    };
                     *rho /= (1.0 - volume * w).max(MIN_FLUID_SHARE);
                     *g = grad;
                     *lap = if grad == Vec3::ZERO {
                         0.0
                     } else {
-                        still.at_with_rate(x).0
+                        friction_sum
                     };
                 }
             });
