@@ -100,6 +100,11 @@ pub(crate) fn compact_rows(
     }
 }
 
+/// For each 8-bit hit mask, the byte lanes that move its hits to the front (AVX2 has no
+/// compress instruction).
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::COMPACT;
+
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::SoaPositions;
@@ -180,7 +185,7 @@ mod x86 {
 
     /// For each 8-bit hit mask, the lanes of its set bits in ascending order, one byte
     /// each (the rest 0): the permutation that moves the hits to the front.
-    const COMPACT: [u64; 256] = {
+    pub(crate) const COMPACT: [u64; 256] = {
         let mut t = [0u64; 256];
         let mut m = 0;
         while m < 256 {

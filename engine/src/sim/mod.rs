@@ -43,6 +43,8 @@ mod phases;
 mod report;
 mod simd;
 mod simulation;
+mod skin;
+mod skin_simd;
 mod solver;
 mod stop;
 

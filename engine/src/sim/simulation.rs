@@ -23,6 +23,8 @@ use super::neighbours::{CHUNK, NeighbourLists};
 use super::particles::Particles;
 use super::phases::{PhaseTimes, lap};
 use super::report::{FrameReport, Health};
+use super::simd::Simd;
+use super::skin::{SKIN_RATIO, SkinLists};
 use super::solver::{Kick, Solver};
 use super::stop::StopCheck;
 use crate::neighbourhood::Grid;
@@ -44,6 +46,12 @@ pub struct Simulation {
     pub(super) particles: Particles,
     pub(super) grid: Grid,
     lists: NeighbourLists,
+    /// `muller2003`'s lists kept across substeps (see `skin`); `None` where every
+    /// substep sorts and searches afresh (`dfsph`, scenes with probes, or
+    /// `TOONWATER_NEIGHBOURS=fresh`).
+    skin: Option<SkinLists>,
+    /// Whether the current substep sorted the particles (a stopped one then undoes it).
+    sorted: bool,
     /// Sort permutation (`sorted[k] = old[perm[k]]`).
     perm: Vec<u32>,
     /// Reorder buffer, then the kicked velocities of the force pass.
@@ -164,8 +172,17 @@ impl Simulation {
         let blowup_speed = 10.0
             * (initial_speed + jet_speed + obstacle_speed + fall_speed + fluid.stiffness.sqrt());
         let guard = Guard::new(&valid, initial_speed);
-        let grid = Grid::new(min, max, fluid.kernel_radius);
         let solver = Solver::new(scene, &fluid);
+        let probes = Probes::for_scene(&valid);
+        let skin = (matches!(solver, Solver::Muller2003(_))
+            && probes.is_none()
+            && std::env::var("TOONWATER_NEIGHBOURS").as_deref() != Ok("fresh"))
+        .then(|| SkinLists::new(SKIN_RATIO * fluid.kernel_radius));
+        // The lists' build searches h + s: the grid's cells are that wide.
+        let cell = skin
+            .as_ref()
+            .map_or(fluid.kernel_radius, |s| s.reach(fluid.kernel_radius));
+        let grid = Grid::new(min, max, cell);
         let held_grid =
             (solver.checks_emission_sites() && !emitters.is_empty()).then(|| grid.clone());
         Self {
@@ -173,6 +190,8 @@ impl Simulation {
             grid,
             held_grid,
             lists: NeighbourLists::default(),
+            skin,
+            sorted: false,
             perm: Vec::new(),
             scratch: Vec::new(),
             held_density: Vec::new(),
@@ -192,7 +211,7 @@ impl Simulation {
             due: Vec::new(),
             blocked: 0,
             partial: None,
-            probes: Probes::for_scene(&valid),
+            probes,
             particles,
             valid,
         }
@@ -287,6 +306,10 @@ impl Simulation {
             ("held density", self.held_density.capacity() * 4),
             ("neighbour offsets", offsets),
             ("neighbour indices", self.lists.heap_bytes() - offsets),
+            (
+                "neighbour skin lists",
+                self.skin.as_ref().map_or(0, SkinLists::heap_bytes),
+            ),
             (
                 "grid",
                 self.grid.heap_bytes() + self.held_grid.as_ref().map_or(0, Grid::heap_bytes),
@@ -501,26 +524,56 @@ impl Simulation {
         // kept.
         std::mem::swap(&mut self.particles.density, &mut self.held_density);
         self.emit(t, t + dt);
-        if let Some(held) = &mut self.held_grid {
-            std::mem::swap(&mut self.grid, held);
+        let n = self.particles.len();
+        self.sorted = self
+            .skin
+            .as_ref()
+            .is_none_or(|s| s.must_rebuild(frame_start, n));
+        if self.sorted {
+            if let Some(held) = &mut self.held_grid {
+                std::mem::swap(&mut self.grid, held);
+            }
+            self.sort_by_cell();
+        } else {
+            self.particles.density.resize(n, 0.0);
         }
-        self.sort_by_cell();
         self.phases.sort += lap(&mut clock);
         if stop.now() {
             self.undo_substep(undo);
             return Ok(None);
         }
-        let n = self.particles.len();
         let p = &mut self.particles;
-        density_pass(
-            &self.grid,
-            &p.position,
-            &self.kernels,
-            self.solver.density_mass(&self.valid.fluid),
-            &mut self.lists,
-            &mut p.density,
-            stop,
-        );
+        let mass = self.solver.density_mass(&self.valid.fluid);
+        match &mut self.skin {
+            None => density_pass(
+                &self.grid,
+                &p.position,
+                &self.kernels,
+                mass,
+                &mut self.lists,
+                &mut p.density,
+                stop,
+            ),
+            Some(skin) if self.sorted => skin.build(
+                Simd::detect(),
+                &self.grid,
+                &p.position,
+                &self.kernels,
+                mass,
+                &mut self.lists,
+                &mut p.density,
+                stop,
+            ),
+            Some(skin) => skin.filter(
+                Simd::detect(),
+                &p.position,
+                &self.kernels,
+                mass,
+                &mut self.lists,
+                &mut p.density,
+                stop,
+            ),
+        }
         self.scratch.resize(n, Vec3::ZERO);
         self.phases.neighbours += lap(&mut clock);
         if stop.seen() {
@@ -566,9 +619,20 @@ impl Simulation {
     /// emitted ones, last in that order, dropped), the held densities, the solver's
     /// per-particle state, the emitters' counts and, where it is read before the sort,
     /// the grid. The neighbour lists, the grid's cells elsewhere and the solver's buffers
-    /// are left as they are: every substep rebuilds them before reading them. Costs a few
-    /// passes over the particles, paid only when stopped.
+    /// are left as they are: every substep rebuilds them before reading them (skin lists
+    /// a stopped build wrote are marked stale; a substep that did not sort wrote none).
+    /// Costs a few passes over the particles, paid only when stopped.
     fn undo_substep(&mut self, start: SubstepStart) {
+        if !self.sorted {
+            // No sort, so no particle emitted either (one forces a build).
+            debug_assert_eq!(self.particles.len(), start.particles);
+            std::mem::swap(&mut self.particles.density, &mut self.held_density);
+            self.rewind_emitters(start);
+            return;
+        }
+        if let Some(skin) = &mut self.skin {
+            skin.invalidate();
+        }
         let n = self.particles.len();
         let mut inverse = vec![0u32; n];
         for (k, &old) in self.perm.iter().enumerate() {
@@ -592,6 +656,11 @@ impl Simulation {
             std::mem::swap(&mut self.grid, held);
         }
         self.solver.unpermute();
+        self.rewind_emitters(start);
+    }
+
+    /// The emitters' counts and the dropped count as they were when the substep began.
+    fn rewind_emitters(&mut self, start: SubstepStart) {
         for (e, &k) in self.emitters.iter_mut().zip(&self.emitted_before) {
             e.set_emitted(k);
         }
@@ -623,7 +692,11 @@ impl Simulation {
         }
         self.last_max_accel = kick.max_accel2.sqrt();
         let clock = Instant::now();
-        self.last_max_speed = self.drift(dt as f32);
+        let (speed, moved2) = self.drift(dt as f32);
+        self.last_max_speed = speed;
+        if let Some(skin) = &mut self.skin {
+            skin.note_moved(moved2);
+        }
         self.phases.drift += clock.elapsed().as_secs_f64();
         Ok(())
     }
@@ -691,26 +764,49 @@ impl Simulation {
         p.id.copy_from_slice(keys);
     }
 
-    /// x += v' dt with v' the kicked velocity, then collisions; returns the largest speed.
-    fn drift(&mut self, dt: f32) -> f32 {
+    /// x += v' dt with v' the kicked velocity, then collisions; returns the largest speed
+    /// (m/s) and, with skin lists, the largest squared distance of a particle from where
+    /// their last build saw it (m², 0 without).
+    fn drift(&mut self, dt: f32) -> (f32, f32) {
         let b = &self.collisions;
         let p = &mut self.particles;
-        p.position
+        let reference = self.skin.as_ref().map_or(&[][..], SkinLists::reference);
+        let (vmax2, moved2) = p
+            .position
             .par_chunks_mut(CHUNK)
             .zip(p.velocity.par_chunks_mut(CHUNK))
             .zip(self.scratch.par_chunks(CHUNK))
-            .map(|((xs, vs), kicked)| {
-                let mut vmax2 = 0.0f32;
-                for ((x, v), &vk) in xs.iter_mut().zip(vs.iter_mut()).zip(kicked) {
+            .enumerate()
+            .map(|(c, ((xs, vs), kicked))| {
+                let (mut vmax2, mut moved2) = (0.0f32, 0.0f32);
+                let reference = reference.get(c * CHUNK..c * CHUNK + xs.len());
+                for (k, ((x, v), &vk)) in xs.iter_mut().zip(vs.iter_mut()).zip(kicked).enumerate() {
                     let (x1, v1) = b.collide(*x, *x + vk * dt, vk);
                     *x = x1;
                     *v = v1;
                     vmax2 = vmax2.max(v1.length_squared());
+                    if let Some(r) = reference {
+                        // A NaN is kept (`max` would drop it): it must force a rebuild.
+                        let d2 = (x1 - r[k]).length_squared();
+                        moved2 = if d2 > moved2 || d2.is_nan() {
+                            d2
+                        } else {
+                            moved2
+                        };
+                    }
                 }
-                vmax2
+                (vmax2, moved2)
             })
-            .reduce(|| 0.0, f32::max)
-            .sqrt()
+            .reduce(
+                || (0.0, 0.0),
+                |a, b| {
+                    (
+                        a.0.max(b.0),
+                        if b.1 > a.1 || b.1.is_nan() { b.1 } else { a.1 },
+                    )
+                },
+            );
+        (vmax2.sqrt(), moved2)
     }
 
     fn measure_health(&self) -> Health {
@@ -905,11 +1001,14 @@ mod tests {
         dfsph_dam.solver.method = SolverMethod::Dfsph;
         let mut diffused = crate::scene::scaled_dam_break(6000);
         diffused.fluid.density_diffusion = Some(0.1);
-        for (name, scene) in [
-            ("fountain", fountain),
-            ("fountain dfsph", dfsph_fountain),
-            ("dam break dfsph", dfsph_dam),
-            ("dam break δ-SPH", diffused),
+        let dam = crate::scene::scaled_dam_break(6000);
+        // The last case is a substep inside a frame that reuses the skin lists: no sort.
+        for (name, scene, frame_start) in [
+            ("fountain", fountain, true),
+            ("fountain dfsph", dfsph_fountain, true),
+            ("dam break dfsph", dfsph_dam, true),
+            ("dam break δ-SPH", diffused, true),
+            ("dam break, lists reused", dam, false),
         ] {
             let make = || {
                 let mut sim = Simulation::from_scene(&scene, &Limits::default()).unwrap();
@@ -917,10 +1016,22 @@ mod tests {
                 for _ in 0..8 {
                     sim.step_frame().unwrap();
                 }
-                sim
+                let mut t = sim.time();
+                if !frame_start {
+                    // The frame's first substep builds the lists the tested one reuses.
+                    let dt = sim.dt_limit() as f64;
+                    sim.substep(t, dt, true, &StopCheck::never())
+                        .unwrap()
+                        .unwrap();
+                    t += dt;
+                }
+                (sim, t)
             };
-            let (mut plain, mut stopped) = (make(), make());
-            let t = plain.time();
+            let ((mut plain, t), (mut stopped, _)) = (make(), make());
+            if !frame_start {
+                let skin = plain.skin.as_ref().expect("muller2003 keeps skin lists");
+                assert!(!skin.must_rebuild(false, plain.particles.len()), "{name}");
+            }
             let dt = plain.dt_limit() as f64;
             let asked = std::sync::atomic::AtomicU32::new(0);
             let count = || {
@@ -928,7 +1039,7 @@ mod tests {
                 false
             };
             let kick = plain
-                .substep(t, dt, true, &StopCheck::new(&count))
+                .substep(t, dt, frame_start, &StopCheck::new(&count))
                 .unwrap()
                 .expect("never stopped");
             let asks = asked.into_inner();
@@ -938,7 +1049,7 @@ mod tests {
                 let asked = std::sync::atomic::AtomicU32::new(0);
                 let stop = || asked.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1 >= k;
                 let got = stopped
-                    .substep(t, dt, true, &StopCheck::new(&stop))
+                    .substep(t, dt, frame_start, &StopCheck::new(&stop))
                     .unwrap();
                 assert!(got.is_none(), "{name}: stopped at ask {k} of {asks}");
                 assert!(
@@ -946,8 +1057,9 @@ mod tests {
                     "{name}: a substep stopped at ask {k} of {asks} changed the state"
                 );
             }
+            assert_eq!(plain.sorted, frame_start, "{name}");
             let whole = stopped
-                .substep(t, dt, true, &StopCheck::never())
+                .substep(t, dt, frame_start, &StopCheck::never())
                 .unwrap()
                 .expect("never stopped");
             assert_eq!(whole, kick, "{name}");
@@ -958,6 +1070,66 @@ mod tests {
                 "{name}: the substep taken after the stops differs"
             );
         }
+    }
+
+    /// At every substep, reused or built, the skin lists are the naive search's lists of
+    /// the positions the density pass saw; the run agrees with one that sorts and searches
+    /// afresh every substep (other particle orders, so other orders of the same sums:
+    /// equal to rounding).
+    #[test]
+    fn skin_lists_are_a_fresh_search_s_at_every_substep() {
+        use crate::sim::neighbours::naive_neighbours;
+        let scene = crate::scene::scaled_dam_break(3000);
+        let mut sim = Simulation::from_scene(&scene, &Limits::default()).unwrap();
+        let h = sim.valid.fluid.kernel_radius;
+        let (mut t, mut built, mut reused) = (0.0, 0, 0);
+        for k in 0..60 {
+            let dt = sim.dt_limit() as f64;
+            let before = sim.particles.position.clone();
+            sim.substep(t, dt, k % 6 == 0, &StopCheck::never())
+                .unwrap()
+                .unwrap();
+            let seen: Vec<Vec3> = if sim.sorted {
+                built += 1;
+                sim.perm.iter().map(|&p| before[p as usize]).collect()
+            } else {
+                reused += 1;
+                before
+            };
+            let naive = naive_neighbours(&seen, h);
+            for (i, expected) in naive.iter().enumerate() {
+                assert_eq!(sim.lists.of(i), &expected[..], "substep {k}, particle {i}");
+            }
+            t += dt;
+        }
+        assert!(
+            built >= 10 && reused >= 20,
+            "{built} built, {reused} reused"
+        );
+
+        let mut skin = Simulation::from_scene(&scene, &Limits::default()).unwrap();
+        let mut fresh = Simulation::from_scene(&scene, &Limits::default()).unwrap();
+        fresh.skin = None;
+        let by_id = |s: &Simulation| {
+            let mut v = vec![Vec3::ZERO; s.particles.len()];
+            for (i, &id) in s.particles.id.iter().enumerate() {
+                v[id as usize] = s.particles.position[i];
+            }
+            v
+        };
+        // The two orders' rounding grows with the splash's chaos: compared while it is
+        // still small against h, before the jet breaks up.
+        for _ in 0..10 {
+            let (a, b) = (skin.step_frame().unwrap(), fresh.step_frame().unwrap());
+            assert_eq!(a.substeps, b.substeps);
+        }
+        let (a, b) = (by_id(&skin), by_id(&fresh));
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0, f32::max);
+        assert!(worst < 1e-4 * h, "{worst} m apart after 10 frames");
     }
 
     #[test]

@@ -22,7 +22,10 @@ use crate::scene::Limits;
 /// Format version written into every checkpoint. A build reads only its own version:
 /// anything else is [`CheckpointError::UnsupportedVersion`] (docs/checkpoint.md,
 /// "Versioning").
-pub const CHECKPOINT_VERSION: u32 = 1;
+///
+/// 2: `muller2003` keeps its neighbour lists across substeps, so its grid has cells
+/// h + s wide and a run goes on in another particle order than version 1's.
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 impl Simulation {
     /// A self-contained snapshot between frames (the scene JSON is inside it): the

@@ -324,11 +324,12 @@ fn foreign_and_future_inputs_are_refused() {
         Err(CheckpointError::Truncated { section: "header" })
     );
     let mut future = bytes.clone();
-    future[MAGIC.len()..MAGIC.len() + 4].copy_from_slice(&2u32.to_le_bytes());
+    let next = CHECKPOINT_VERSION + 1;
+    future[MAGIC.len()..MAGIC.len() + 4].copy_from_slice(&next.to_le_bytes());
     assert_eq!(
         read(&future),
         Err(CheckpointError::UnsupportedVersion {
-            found: 2,
+            found: next,
             supported: CHECKPOINT_VERSION
         })
     );
