@@ -88,7 +88,11 @@ fn write_outputs(
     print!("{table}");
     let write = |ext: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let path = args.out.join(format!("{stem}.{ext}"));
-        std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
+        // Written beside and renamed over, so a run killed mid-write keeps the last prefix.
+        let part = args.out.join(format!("{stem}.{ext}.part"));
+        std::fs::write(&part, bytes).with_context(|| format!("cannot write {}", part.display()))?;
+        std::fs::rename(&part, &path)
+            .with_context(|| format!("cannot rename {} to {}", part.display(), path.display()))?;
         if verbose {
             println!("wrote {}", path.display());
         }
@@ -107,6 +111,12 @@ fn write_outputs(
 /// The scores as a Markdown table, with the run's cost.
 fn table(solver: &str, quality: &str, run: &Run, s: &Scores) -> String {
     let ms = |t: Option<f64>| t.map_or("never".to_string(), |t| format!("{:.0}", 1e3 * t));
+    // A prefix that has not reached a probe's arrival yet says so, not "never".
+    let sim_ms = |t: Option<f64>| {
+        t.map_or(format!("none in {:.0} ms", 1e3 * run.simulated), |t| {
+            format!("{:.0}", 1e3 * t)
+        })
+    };
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -120,14 +130,16 @@ fn table(solver: &str, quality: &str, run: &Run, s: &Scores) -> String {
     );
     let _ = writeln!(
         out,
-        "| probe | arrival sim ms | arrival exp ms | Δ ms | mean abs ΔH cm |"
+        "| probe | arrival sim ms | arrival exp ms | Δ ms | mean abs ΔH cm, {:.2}–{:.2} s |",
+        spheric2::SCORE_WINDOW.0,
+        run.simulated.min(spheric2::SCORE_WINDOW.1)
     );
     let _ = writeln!(out, "|---|---|---|---|---|");
     for (name, dh) in &s.mean_abs_dh {
         let arrival = s.arrivals.iter().find(|a| a.0 == *name);
         let (sim, exp, delta) = match arrival {
             Some(&(_, a, b)) => (
-                ms(a),
+                sim_ms(a),
                 ms(b),
                 match (a, b) {
                     (Some(a), Some(b)) => format!("{:+.0}", 1e3 * (a - b)),
@@ -144,6 +156,19 @@ fn table(solver: &str, quality: &str, run: &Run, s: &Scores) -> String {
     }
     let (p, t) = s.p1_peak;
     let (pe, te) = s.p1_peak_exp;
+    if p.is_nan() {
+        let _ = writeln!(
+            out,
+            "\nP1 impact peak: not reached (the run covers 0–{:.0} ms, the impact window \
+             {:.0}–{:.0} ms; experiment {:.0} Pa at {:.0} ms)",
+            1e3 * run.simulated,
+            1e3 * spheric2::IMPACT_WINDOW.0,
+            1e3 * spheric2::IMPACT_WINDOW.1,
+            pe,
+            1e3 * te
+        );
+        return out;
+    }
     let _ = writeln!(
         out,
         "\nP1 impact peak: {:.0} Pa at {:.0} ms (experiment {:.0} Pa at {:.0} ms; {:+.0} %, {:+.0} ms)",
