@@ -426,3 +426,72 @@ fn surface_kernel_flag_picks_the_kernel_and_refuses_unknown_names() {
     assert!(stderr.contains("--surface-kernel"), "{stderr}");
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn validate_spheric2_writes_prefixes_names_its_walls_and_refuses_bad_flags() {
+    let dir = temp_dir("validate");
+    let out = dir.to_str().unwrap();
+    let (ok, stdout, stderr) = toonwater(&[
+        "validate",
+        "spheric2",
+        "--duration",
+        "0.2",
+        "--write-every",
+        "0.1",
+        "--walls",
+        "mirror",
+        "--out",
+        out,
+    ]);
+    assert!(ok, "{stderr}");
+    // One table for the 0.1 s prefix, one for the whole run; before the water reaches the
+    // tank probes and the impact window, the table says so rather than "never" or NaN.
+    assert_eq!(
+        stdout
+            .matches("SPHERIC test 2, dfsph draft, mirror walls:")
+            .count(),
+        2
+    );
+    assert!(stdout.contains("none in 100 ms"), "{stdout}");
+    assert!(stdout.contains("P1 impact peak: not reached"), "{stdout}");
+    assert!(!stdout.contains("NaN"), "{stdout}");
+    for ext in ["csv", "md", "png"] {
+        let path = dir.join(format!("spheric2_dfsph_draft_mirror.{ext}"));
+        assert!(path.is_file(), "{} missing", path.display());
+        assert!(
+            !dir.join(format!("spheric2_dfsph_draft_mirror.{ext}.part"))
+                .exists()
+        );
+    }
+    let csv = std::fs::read_to_string(dir.join("spheric2_dfsph_draft_mirror.csv")).unwrap();
+    let last: f64 = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((last - 0.2).abs() < 0.011, "the CSV ends at {last} s");
+
+    let (ok, _, stderr) = toonwater(&["validate", "spheric2", "--walls", "glass", "--out", out]);
+    assert!(!ok && stderr.contains("--walls `glass`"), "{stderr}");
+    let (ok, _, stderr) = toonwater(&[
+        "validate",
+        "spheric2",
+        "--solver",
+        "muller2003",
+        "--walls",
+        "mirror",
+        "--out",
+        out,
+    ]);
+    assert!(
+        !ok && stderr.contains("--walls mirror: only with --solver dfsph"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = toonwater(&["validate", "spheric2", "--write-every", "0", "--out", out]);
+    assert!(!ok && stderr.contains("--write-every"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,11 +1,11 @@
-//! `toonwater validate spheric2 [--quality Q] [--solver S] --out DIR`: SPHERIC benchmark
-//! test 2 against the MARIN measurements. Writes `spheric2_{solver}_{quality}.csv` (the
-//! probe samples), `.png` (H1–H4 and P1, P3, P5, P7 against the experiment) and `.md` (the
-//! scores table), and prints the table.
+//! `toonwater validate spheric2 [--quality Q] [--solver S] [--walls W] --out DIR`: SPHERIC
+//! benchmark test 2 against the MARIN measurements. Writes `spheric2_{solver}_{quality}.csv`
+//! (`…_{quality}_mirror.csv` with mirror walls: the probe samples), `.png` (H1–H4 and P1,
+//! P3, P5, P7 against the experiment) and `.md` (the scores table), and prints the table.
 
 use anyhow::Context as _;
 use std::fmt::Write as _;
-use toonwater_engine::scene::{Quality, SolverMethod};
+use toonwater_engine::scene::{Quality, SolverMethod, WallModel};
 use toonwater_engine::validation::spheric2::{self, Experiment, Run, Scores};
 
 /// Arguments of `validate`.
@@ -19,6 +19,9 @@ pub struct Args {
     /// `dfsph` or `muller2003`.
     #[arg(long, default_value = "dfsph")]
     solver: String,
+    /// `dfsph`'s wall model: `akinci2012` (boundary points, the default) or `mirror`.
+    #[arg(long, default_value = "akinci2012")]
+    walls: String,
     /// Simulated seconds (the benchmark's 6 by default).
     #[arg(long, default_value_t = spheric2::SCORE_WINDOW.1)]
     duration: f64,
@@ -44,6 +47,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "muller2003" => SolverMethod::Muller2003,
         other => anyhow::bail!("--solver `{other}`: want dfsph or muller2003"),
     };
+    let walls = match args.walls.as_str() {
+        "akinci2012" => WallModel::Akinci2012,
+        "mirror" if method == SolverMethod::Dfsph => WallModel::Mirror,
+        "mirror" => anyhow::bail!("--walls mirror: only with --solver dfsph"),
+        other => anyhow::bail!("--walls `{other}`: want akinci2012 or mirror"),
+    };
     if !(args.duration > 0.0 && args.duration <= 10.0) {
         anyhow::bail!("--duration {}: want (0, 10] s", args.duration);
     }
@@ -53,25 +62,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create --out {}", args.out.display()))?;
-    let scene = spheric2::scene(method, quality);
+    let mut scene = spheric2::scene(method, quality);
+    scene.solver.walls = walls;
     println!(
-        "spheric2 {} {}: spacing {:.4} m, {} s",
+        "spheric2 {} {}, {} walls: spacing {:.4} m, {} s",
         args.solver,
         args.quality,
+        walls.name(),
         spheric2::spacing(quality),
         args.duration
     );
     let exp = Experiment::marin();
-    let stem = format!("spheric2_{}_{}", args.solver, args.quality);
+    let (mut stem, mut label) = (
+        format!("spheric2_{}_{}", args.solver, args.quality),
+        format!("{} {}", args.solver, args.quality),
+    );
+    if walls == WallModel::Mirror {
+        stem.push_str("_mirror");
+        label.push_str(", mirror walls");
+    }
     let run = spheric2::run_reporting(&scene, args.duration, every, |prefix| {
         // A failed prefix write is reported and the run goes on: the whole run's write
         // at the end reports its own failure.
-        if let Err(e) = write_outputs(&args, &stem, prefix, &exp, false) {
+        if let Err(e) = write_outputs(&args, &stem, &label, prefix, &exp, false) {
             eprintln!("warning: the outputs at {:.2} s: {e:#}", prefix.simulated);
         }
     })
     .with_context(|| format!("spheric2 {} {}", args.solver, args.quality))?;
-    write_outputs(&args, &stem, &run, &exp, true)
+    write_outputs(&args, &stem, &label, &run, &exp, true)
 }
 
 /// Scores `run`, prints its table and writes its CSV, table and plot under `--out`,
@@ -79,12 +97,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn write_outputs(
     args: &Args,
     stem: &str,
+    label: &str,
     run: &Run,
     exp: &Experiment,
     verbose: bool,
 ) -> anyhow::Result<()> {
     let scores = spheric2::score(&run.series, exp);
-    let table = table(&args.solver, &args.quality, run, &scores);
+    let table = table(label, run, &scores);
     print!("{table}");
     let write = |ext: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let path = args.out.join(format!("{stem}.{ext}"));
@@ -100,7 +119,7 @@ fn write_outputs(
     };
     write("csv", run.series.to_csv().as_bytes())?;
     write("md", table.as_bytes())?;
-    let title = format!("SPHERIC test 2, {} {}", args.solver, args.quality);
+    let title = format!("SPHERIC test 2, {label}");
     let img = super::validate_plot::plot(&title, &run.series, exp);
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
@@ -109,7 +128,7 @@ fn write_outputs(
 }
 
 /// The scores as a Markdown table, with the run's cost.
-fn table(solver: &str, quality: &str, run: &Run, s: &Scores) -> String {
+fn table(label: &str, run: &Run, s: &Scores) -> String {
     let ms = |t: Option<f64>| t.map_or("never".to_string(), |t| format!("{:.0}", 1e3 * t));
     // A prefix that has not reached a probe's arrival yet says so, not "never".
     let sim_ms = |t: Option<f64>| {
@@ -120,7 +139,7 @@ fn table(solver: &str, quality: &str, run: &Run, s: &Scores) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "SPHERIC test 2, {solver} {quality}: {} particles, {:.2} s simulated in {:.1} s wall \
+        "SPHERIC test 2, {label}: {} particles, {:.2} s simulated in {:.1} s wall \
          ({:.1} wall s per simulated s), {} substeps\n",
         run.particles,
         run.simulated,
