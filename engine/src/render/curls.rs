@@ -50,6 +50,11 @@ pub(crate) const SIZE_OF_HEIGHT: (f32, f32) = (0.012, 0.05);
 const CELL_RADII: f32 = 5.0;
 /// White circles along the rise.
 const CIRCLES: u32 = 4;
+/// A crest edge's water runs out forward: its horizontal speed is at least this fraction
+/// of its speed (at most 35° below the horizontal). A breaking crest's lip is thrown
+/// forward; water falling more steeply is a sheet over a weir or a jet, whose outer face
+/// passes every air test at each height and would stack curls down the fall.
+const MIN_FORWARD: f32 = 0.82;
 
 /// Point at `theta` of a curl of radius `b`, y up, facing +x: the prolate cycloid up to
 /// the loop's foremost point (θ = π/2); past it the circle stops rolling and its arm
@@ -98,7 +103,7 @@ pub(crate) fn crest_curls(
         let speed = a.velocity.length();
         let fast = a.visibility * smoothstep(style.crest_speed, 1.5 * style.crest_speed, speed);
         let ahead = a.velocity.with_z(0.0);
-        if fast < 0.5 || ahead.length() < 0.5 * speed {
+        if fast < 0.5 || ahead.length() < MIN_FORWARD * speed {
             continue;
         }
         let ahead = ahead.normalize();
@@ -235,6 +240,11 @@ mod crest_tests {
     /// A bore: 0.3 m of water up to x = 0.5 m, falling to 0.06 m over `fall` metres ahead
     /// of it, its water moving at `speed` m/s along +x.
     fn bore(fall: f32, speed: f32) -> synthetic::SyntheticFrame {
+        bore_moving(fall, Vec3::new(speed, 0.0, 0.0))
+    }
+
+    /// The bore's shape with its water moving at `velocity` (m/s).
+    fn bore_moving(fall: f32, velocity: Vec3) -> synthetic::SyntheticFrame {
         let h = move |x: f32, _y: f32| 0.06 + 0.24 / (1.0 + ((x - 0.5) / fall).exp());
         let mut f = synthetic::calm_tank(200, 0.0);
         f.mesh = synthetic::heightfield_slab(Vec2::ZERO, Vec2::new(1.0, 0.5), 0.0, 400, 100, h);
@@ -244,7 +254,7 @@ mod crest_tests {
             0.02,
             REST_DENSITY,
             h,
-            |_| Vec3::new(speed, 0.0, 0.0),
+            |_| velocity,
         );
         f
     }
@@ -337,6 +347,24 @@ mod crest_tests {
             })
             .count();
         assert!(inked > 200, "{inked} pixels of curl ink");
+    }
+
+    #[test]
+    fn water_falling_steeply_over_the_edge_carries_no_curl() {
+        // The same crest edge at the same speed, its water thrown forward 20° down (a
+        // plunging lip: curled) and falling 50° down (a sheet over a weir: not curled).
+        let at = |degrees: f32| {
+            let a = degrees.to_radians();
+            bore_moving(0.01, 2.0 * Vec3::new(a.cos(), 0.0, -a.sin()))
+        };
+        assert!(
+            !curls_of(&at(20.0)).is_empty(),
+            "a lip 20° down carries no curl"
+        );
+        assert!(
+            curls_of(&at(50.0)).is_empty(),
+            "water falling 50° down curled"
+        );
     }
 
     #[test]
