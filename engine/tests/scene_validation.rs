@@ -370,3 +370,44 @@ fn overlapping_shapes_share_lattice_points() {
     .unwrap();
     assert_eq!(v.initial_particles, 15 * 10 * 10);
 }
+
+/// Mirror walls: no point of the cubic fill lies nearer a domain wall than half a spacing,
+/// where the domain is not a whole number of spacings (SPHERIC test 2's tank at
+/// s = 0.55/30 m put the last layer 0.045 s from its 1 m wall, and the run blew up on its
+/// images); Akinci's points continue the lattice, so the same scene keeps that layer.
+#[test]
+fn mirror_walls_fill_no_point_within_half_a_spacing_of_a_wall() {
+    let s = 0.55 / 30.0;
+    let mut doc = json!({
+        "domain": { "min": [0.0, 0.0, 0.0], "max": [0.3, 1.0, 0.4] },
+        "fluid": { "particle_spacing": s, "kernel_ratio": 2.0 },
+        "solver": { "method": "dfsph" },
+        "blocks": [{ "min": [0.0, 0.0, 0.0], "max": [0.3, 1.0, 0.2] }]
+    });
+    let nearest_wall = |doc: &Value| {
+        let scene = Scene::from_json(&doc.to_string()).unwrap();
+        let v = validate(&scene, &Limits::default()).unwrap();
+        let (x, _) = toonwater_engine::scene::fill(&v);
+        assert_eq!(x.len(), v.initial_particles);
+        let gap = x
+            .iter()
+            .flat_map(|p| {
+                (0..3).flat_map(move |a| [p[a] - scene.domain.min[a], scene.domain.max[a] - p[a]])
+            })
+            .fold(f32::MAX, f32::min);
+        (gap / s, x.len())
+    };
+    let (akinci_gap, akinci_n) = nearest_wall(&doc);
+    assert!(akinci_gap < 0.1, "{akinci_gap} spacings");
+    doc["solver"]["walls"] = json!("mirror");
+    let (mirror_gap, mirror_n) = nearest_wall(&doc);
+    assert!(mirror_gap > 0.499, "{mirror_gap} spacings");
+    // 0.3 / s = 16.4 columns (the last 0.86 s from its wall) and 11 layers up to the
+    // block's top, 0.2 m (a free surface, not a wall); of the 54.5 rows across y the last,
+    // 0.045 s from y = 1 m, goes.
+    assert_eq!(
+        akinci_n - mirror_n,
+        16 * 11,
+        "{akinci_n} against {mirror_n}"
+    );
+}

@@ -7,7 +7,7 @@
 //! limit before allocation is exactly what gets allocated.
 
 use super::error::SceneError;
-use super::schema::{Emitter, Obstacle, Scene};
+use super::schema::{Emitter, Obstacle, Scene, WallModel};
 use super::valid::{FluidParams, ValidScene};
 use glam::Vec3;
 use std::ops::ControlFlow;
@@ -115,7 +115,19 @@ fn for_each_point(
     let s = fluid.spacing as f64;
     let grid = &fluid.lattice;
     let pitch = grid.pitch.map(|p| p as f64);
-    let dmin = scene.domain.min;
+    let (dmin, dmax) = (scene.domain.min, scene.domain.max);
+    // Mirror walls reflect a particle and its neighbours across each wall, assuming the
+    // lattice's last point lies half a pitch inside it, as at the lower corner. Where the
+    // domain is not a whole number of pitches the last point can lie nearer (0.045 s in
+    // SPHERIC test 2 at s = 0.55/30 m) and meets its own image almost on it: the start
+    // blows up. Such points are not filled (the points' cells of pitch³ stay inside the
+    // walls); the tolerance keeps a layer that fits to rounding. Akinci's points continue the lattice beyond the walls, so they keep the
+    // lattice's spacing to any point and need no such rule.
+    let wall_gap = |a: usize, p: f64| {
+        let top = a < 2 || !scene.domain.open_top;
+        top && p > dmax[a] as f64 - 0.5 * pitch[a] * (1.0 - 1e-3)
+    };
+    let mirror = scene.solver.walls == WallModel::Mirror;
     let shapes = shapes(scene);
     for (i, (field, shape, velocity)) in shapes.iter().enumerate() {
         let estimate = shape.volume() / (s * s * s);
@@ -139,6 +151,9 @@ fn for_each_point(
                     }
                     let p = [0, 1, 2].map(|a| dmin[a] as f64 + (k[a] as f64 + 0.5) * pitch[a]);
                     if !shape.contains(p) || shapes[..i].iter().any(|(_, o, _)| o.contains(p)) {
+                        continue;
+                    }
+                    if mirror && (0..3).any(|a| wall_gap(a, p[a])) {
                         continue;
                     }
                     let j = scene.jitter as f64 * s;
