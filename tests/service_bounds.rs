@@ -768,6 +768,8 @@ async fn uncancellable_compute_a_large_substep_stops_within_100_ms() {
         c.limits.max_particles = 500_000;
         c.limits.compute_slots = 1;
         c.limits.request_timeout_s = 3;
+        // The steps below ask for more work than the default bound lets a step do.
+        c.limits.max_step_work = u64::MAX;
         c.quotas.owner_max_particles = 1_000_000;
         c.quotas.owner_cpu_rate = 0.0;
     })
@@ -776,8 +778,10 @@ async fn uncancellable_compute_a_large_substep_stops_within_100_ms() {
     let big = json!({ "preset": "scaled_dam_break:400000" });
 
     // Deleted mid-frame.
+    // 100 frames: well past the 1.5 s wait and the 3 s timeout however fast the step is
+    // (5 frames once took over 3 s; the faster muller2003 step now takes about 1 s).
     let id = srv.create(big.clone()).await;
-    let step = spawn_step(&srv, &id, 5);
+    let step = spawn_step(&srv, &id, 100);
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let t0 = std::time::Instant::now();
     let res = srv.delete(&format!("/v1/sessions/{id}")).await;
@@ -789,7 +793,7 @@ async fn uncancellable_compute_a_large_substep_stops_within_100_ms() {
     // Timed out mid-frame: the slot is free for the next step at once.
     let id = srv.create(big).await;
     let res = srv
-        .post_json(&format!("/v1/sessions/{id}/step"), json!({ "frames": 5 }))
+        .post_json(&format!("/v1/sessions/{id}/step"), json!({ "frames": 100 }))
         .await;
     let (_, _, limit) = error_of(res, 408).await;
     assert_eq!(limit.as_deref(), Some("request_timeout_s"));
