@@ -41,7 +41,7 @@ pub(crate) mod neighbours;
 mod particles;
 mod phases;
 mod report;
-mod simd;
+pub(crate) mod simd;
 mod simulation;
 mod skin;
 mod skin_simd;

@@ -412,8 +412,9 @@ impl Neighbourhood {
     /// instructions this CPU has (the same bits on every path).
     fn of(x: Vec3, near: &Binned, runs: &[Range<usize>], r: f32) -> Self {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU runs AVX2, checked just above.
+        if crate::sim::simd::Simd::detect() >= crate::sim::simd::Simd::Avx2 {
+            // SAFETY: the CPU runs AVX2 (the detected level), checked just above; the
+            // level honours `TOONWATER_SIMD` as the SPH passes do.
             return unsafe { Self::of_avx2(x, near, runs, r) };
         }
         Self::sums(x, near, runs, r)

@@ -267,8 +267,9 @@ impl BlockField {
     /// Runs in AVX2 instructions where the CPU has them (the same bits as without).
     pub fn fill(&mut self, block: IVec3, members: &[u32], particles: Sources, lattice: &Lattice) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU runs AVX2, checked just above.
+        if crate::sim::simd::Simd::detect() >= crate::sim::simd::Simd::Avx2 {
+            // SAFETY: the CPU runs AVX2 (the detected level), checked just above; the
+            // level honours `TOONWATER_SIMD` as the SPH passes do.
             return unsafe { self.fill_avx2(block, members, particles, lattice) };
         }
         self.fill_plain(block, members, particles, lattice);
@@ -336,8 +337,9 @@ impl BlockField {
         rows: &[u64],
     ) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU runs AVX2, checked just above.
+        if crate::sim::simd::Simd::detect() >= crate::sim::simd::Simd::Avx2 {
+            // SAFETY: the CPU runs AVX2 (the detected level), checked just above; the
+            // level honours `TOONWATER_SIMD` as the SPH passes do.
             return unsafe { self.fill_speeds_avx2(members, particles, lattice, rows) };
         }
         self.fill_speeds_plain(members, particles, lattice, rows);
@@ -625,8 +627,21 @@ mod tests {
         };
         let rows = vec![u64::MAX >> (64 - SIDE); SIDE * SIDE];
         let (mut a, mut b) = (BlockField::default(), BlockField::default());
-        a.fill(IVec3::ZERO, &members, sources, &lattice);
-        a.fill_speeds(&members, sources, &lattice, &rows);
+        // The vector path itself where the CPU runs it, whatever `TOONWATER_SIMD` caps.
+        let mut vector = false;
+        #[cfg(target_arch = "x86_64")]
+        if crate::sim::simd::Simd::Avx2.available() {
+            // SAFETY: the CPU runs AVX2, checked just above.
+            unsafe {
+                a.fill_avx2(IVec3::ZERO, &members, sources, &lattice);
+                a.fill_speeds_avx2(&members, sources, &lattice, &rows);
+            }
+            vector = true;
+        }
+        if !vector {
+            a.fill(IVec3::ZERO, &members, sources, &lattice);
+            a.fill_speeds(&members, sources, &lattice, &rows);
+        }
         b.fill_plain(IVec3::ZERO, &members, sources, &lattice);
         b.fill_speeds_plain(&members, sources, &lattice, &rows);
         assert!(
