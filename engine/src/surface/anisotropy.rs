@@ -218,16 +218,21 @@ fn kernels(
         .collect();
     let bins = CellBins::new(&cells);
     let near = Binned::of(&bins, positions);
-    let per_cell: Vec<Vec<(u32, Ellipsoid)>> = (0..bins.keys.len())
+    // Cells in chunks, each chunk's in key order: the rows around one cell start at or after
+    // those around the cell before, so each row's search resumes where it stopped.
+    let chunks = bins.keys.len().div_ceil(CELL_CHUNK);
+    let per_chunk: Vec<Vec<(u32, Ellipsoid)>> = (0..chunks)
         .into_par_iter()
-        .map(|k| {
-            let c = key_cell(bins.keys[k]);
-            let around = Around::of(&bins, c);
-            let cube_full = around.cube_full(half_full);
-            let mut runs = Vec::with_capacity((CELLS * CELLS) as usize);
-            bins.particles_of(k)
-                .iter()
-                .map(|&i| {
+        .map(|chunk| {
+            let keys = chunk * CELL_CHUNK..((chunk + 1) * CELL_CHUNK).min(bins.keys.len());
+            let mut cursors = [0usize; ROWS];
+            let mut out = Vec::new();
+            let mut runs = Vec::with_capacity(ROWS);
+            for k in keys {
+                let c = key_cell(bins.keys[k]);
+                let around = Around::of(&bins, c, &mut cursors);
+                let cube_full = around.cube_full(half_full);
+                out.extend(bins.particles_of(k).iter().map(|&i| {
                     let x = positions[i as usize];
                     runs.clear();
                     let deep = match candidates {
@@ -238,13 +243,17 @@ fn kernels(
                         Candidates::Ball { skip_deep } => {
                             // A cell whose whole cube is half full holds only deep particles;
                             // otherwise each particle's ball is asked.
-                            let deep = skip_deep
-                                && (cube_full
-                                    || around.all_full(x, c, deep_radius, inv_cell, half_full));
-                            if !deep {
-                                around.ball_runs(x, c, r, inv_cell, &mut runs);
+                            if skip_deep && cube_full {
+                                true
+                            } else {
+                                let gaps = Gaps::of(x, c, inv_cell);
+                                let deep =
+                                    skip_deep && around.all_full(&gaps, deep_radius, half_full);
+                                if !deep {
+                                    around.ball_runs(&gaps, r, &mut runs);
+                                }
+                                deep
                             }
-                            deep
                         }
                     };
                     if deep {
@@ -252,12 +261,13 @@ fn kernels(
                     }
                     let hood = Neighbourhood::of(x, &near, &runs, r);
                     (i, hood.kernel(x, h, p))
-                })
-                .collect()
+                }));
+            }
+            out
         })
         .collect();
     let mut out = vec![Ellipsoid::round(Vec3::ZERO, h); positions.len()];
-    for (i, e) in per_cell.into_iter().flatten() {
+    for (i, e) in per_chunk.into_iter().flatten() {
         out[i as usize] = e;
     }
     out
@@ -289,6 +299,8 @@ impl Binned {
 
 /// Rows of neighbour cells around one cell.
 const ROWS: usize = (CELLS * CELLS) as usize;
+/// Cells whose kernels one task computes, in key order (see [`Around::of`]).
+const CELL_CHUNK: usize = 64;
 
 /// The 5 × 5 × 5 cells around one cell, as runs of `bins.particles`: for each row of x
 /// neighbours (z outer, y inner), where each of its cells' particles start, and where the
@@ -298,14 +310,18 @@ struct Around {
 }
 
 impl Around {
-    fn of(bins: &CellBins, c: IVec3) -> Self {
+    /// The runs around cell `c`. `cursors[row]` is where the row's search starts: every
+    /// key before it must be below the row's first cell (zeros always are; the entries this
+    /// leaves for a cell are for any cell after it in key order).
+    fn of(bins: &CellBins, c: IVec3, cursors: &mut [usize; ROWS]) -> Self {
         let reach = CELLS / 2;
         let mut bounds = [[0; CELLS as usize + 1]; ROWS];
-        for (row, b) in bounds.iter_mut().enumerate() {
+        for (row, (b, cursor)) in bounds.iter_mut().zip(cursors.iter_mut()).enumerate() {
             let (dy, dz) = (row as i32 % CELLS - reach, row as i32 / CELLS - reach);
             let first = cell_key(c + IVec3::new(-reach, dy, dz));
             // Keys of one row are consecutive; absent cells are empty runs.
-            let mut a = bins.keys.partition_point(|&k| k < first);
+            let mut a = search_from(&bins.keys, *cursor, first);
+            *cursor = a;
             for (dx, start) in b[..CELLS as usize].iter_mut().enumerate() {
                 *start = bins.starts[a];
                 if bins.keys.get(a) == Some(&(first + dx as u64)) {
@@ -335,65 +351,103 @@ impl Around {
     }
 
     /// Calls `each(bounds, lo, hi)` (until it returns false) for every row holding a cell
-    /// that the ball of radius
-    /// `radius` (m) around `x` (in cell `c`, cells of 1 / `inv_cell` m) touches, with the
+    /// that the ball of radius `radius` (m) around the particle of `gaps` touches, with the
     /// row's first and last such cell (0..[`CELLS`]). A cell is kept when its box is within
-    /// the radius of `x` by a margin of rounding, so no particle within it is ever missed.
+    /// the radius by a margin of rounding, so no particle within it is ever missed.
     #[inline(always)]
     fn touched(
         &self,
-        x: Vec3,
-        c: IVec3,
+        gaps: &Gaps,
         radius: f32,
-        inv_cell: f32,
         mut each: impl FnMut(&[usize; CELLS as usize + 1], usize, usize) -> bool,
     ) {
         let reach = CELLS / 2;
-        let cell = 1.0 / inv_cell;
-        // Rounding margin: positions are binned by `floor(x / cell)` in f32.
-        let slack = 1e-3 * cell;
         let r2 = radius * radius;
-        // Distance from a coordinate to the slab of cell index `i` along one axis.
-        let gap = |v: f32, i: i32| {
-            let (lo, hi) = (i as f32 * cell, (i + 1) as f32 * cell);
-            ((lo - v).max(v - hi) - slack).max(0.0)
-        };
         for (row, b) in self.bounds.iter().enumerate() {
-            let (dy, dz) = (row as i32 % CELLS - reach, row as i32 / CELLS - reach);
-            let (gy, gz) = (gap(x.y, c.y + dy), gap(x.z, c.z + dz));
-            let d2 = gy * gy + gz * gz;
+            let d2 = gaps.y2[row % CELLS as usize] + gaps.z2[row / CELLS as usize];
             if d2 >= r2 {
                 continue;
             }
-            let e = (r2 - d2).sqrt() + slack;
-            let lo = (floor((x.x - e) * inv_cell) - c.x).max(-reach) + reach;
-            let hi = (floor((x.x + e) * inv_cell) - c.x).min(reach) + reach;
+            let e = (r2 - d2).sqrt() + gaps.slack;
+            let lo = (floor((gaps.x - e) * gaps.inv_cell) - gaps.cx).max(-reach) + reach;
+            let hi = (floor((gaps.x + e) * gaps.inv_cell) - gaps.cx).min(reach) + reach;
             if !each(b, lo as usize, hi as usize) {
                 return;
             }
         }
     }
 
-    /// Whether every cell the ball of radius `radius` (m) around `x` touches holds at least
-    /// `full` particles (see [`Around::touched`]).
-    fn all_full(&self, x: Vec3, c: IVec3, radius: f32, inv_cell: f32, full: usize) -> bool {
+    /// Whether every cell the ball of radius `radius` (m) around the particle of `gaps`
+    /// touches holds at least `full` particles (see [`Around::touched`]).
+    fn all_full(&self, gaps: &Gaps, radius: f32, full: usize) -> bool {
         let mut deep = true;
-        self.touched(x, c, radius, inv_cell, |b, lo, hi| {
+        self.touched(gaps, radius, |b, lo, hi| {
             deep = (lo..=hi).all(|k| b[k + 1] - b[k] >= full);
             deep
         });
         deep
     }
 
-    /// The runs of the cells the ball of radius `r` (m) around `x` touches: every
-    /// neighbour within r, and about two thirds of the cube's candidates.
-    fn ball_runs(&self, x: Vec3, c: IVec3, r: f32, inv_cell: f32, runs: &mut Vec<Range<usize>>) {
-        self.touched(x, c, r, inv_cell, |b, lo, hi| {
+    /// The runs of the cells the ball of radius `r` (m) around the particle of `gaps`
+    /// touches: every neighbour within r, and about two thirds of the cube's candidates.
+    fn ball_runs(&self, gaps: &Gaps, r: f32, runs: &mut Vec<Range<usize>>) {
+        self.touched(gaps, r, |b, lo, hi| {
             if b[lo] < b[hi + 1] {
                 runs.push(b[lo]..b[hi + 1]);
             }
             true
         });
+    }
+}
+
+/// The first index of ascending `keys` whose key is `key` or more, given that every key
+/// before `from` is below `key`: a galloping search from `from`, so a search that moves a
+/// little costs a few compares. The same index as `keys.partition_point(|&k| k < key)`.
+fn search_from(keys: &[u64], from: usize, key: u64) -> usize {
+    let (mut lo, mut step) = (from, 1);
+    while lo + step <= keys.len() && keys[lo + step - 1] < key {
+        lo += step;
+        step *= 2;
+    }
+    let hi = (lo + step - 1).min(keys.len());
+    lo + keys[lo..hi].partition_point(|&k| k < key)
+}
+
+/// A particle's squared distances to the slabs of the rows of [`Around`]'s cells, along y
+/// and z: the part of a row's test that does not depend on the radius, worked out once for
+/// both the deep-water test and the ball's runs.
+struct Gaps {
+    /// The particle's x, m, and its cell's x index.
+    x: f32,
+    cx: i32,
+    /// 1 / cell size, 1/m.
+    inv_cell: f32,
+    /// Rounding margin, m: positions are binned by `floor(x / cell)` in f32.
+    slack: f32,
+    /// Squared gap from the particle to the slab of cell offset `k − CELLS / 2`, m².
+    y2: [f32; CELLS as usize],
+    z2: [f32; CELLS as usize],
+}
+
+impl Gaps {
+    fn of(x: Vec3, c: IVec3, inv_cell: f32) -> Self {
+        let reach = CELLS / 2;
+        let cell = 1.0 / inv_cell;
+        let slack = 1e-3 * cell;
+        // Distance from a coordinate to the slab of cell index `i` along one axis.
+        let gap = |v: f32, i: i32| {
+            let (lo, hi) = (i as f32 * cell, (i + 1) as f32 * cell);
+            let g = ((lo - v).max(v - hi) - slack).max(0.0);
+            g * g
+        };
+        Self {
+            x: x.x,
+            cx: c.x,
+            inv_cell,
+            slack,
+            y2: std::array::from_fn(|k| gap(x.y, c.y + k as i32 - reach)),
+            z2: std::array::from_fn(|k| gap(x.z, c.z + k as i32 - reach)),
+        }
     }
 }
 
@@ -586,6 +640,20 @@ mod tests {
         ]
     }
 
+    /// The galloping search finds what a binary search over all keys does, from any start
+    /// that no key at or above the target precedes.
+    #[test]
+    fn search_from_is_partition_point() {
+        let keys: Vec<u64> = (0..300u64).map(|i| i * i / 7 + 3 * i).collect();
+        for key in 0..keys[keys.len() - 1] + 5 {
+            let want = keys.partition_point(|&k| k < key);
+            for from in [0, want / 3, want / 2, want.saturating_sub(1), want] {
+                assert_eq!(search_from(&keys, from, key), want, "key {key} from {from}");
+            }
+        }
+        assert_eq!(search_from(&[], 0, 5), 0);
+    }
+
     /// A v = λ v for each pair, on matrices with distinct, repeated and zero eigenvalues.
     #[test]
     fn jacobi_finds_eigenpairs() {
@@ -652,15 +720,18 @@ mod tests {
         let near = Binned::of(&bins, &positions);
         let (mut cube, mut ball) = (Vec::new(), Vec::new());
         let (mut seen_cube, mut seen_ball) = (0, 0);
+        let mut cursors = [0; ROWS];
         for k in 0..bins.keys.len() {
             let c = key_cell(bins.keys[k]);
-            let around = Around::of(&bins, c);
+            // Searches resumed from the cell before find what fresh ones do.
+            let around = Around::of(&bins, c, &mut [0; ROWS]);
+            assert_eq!(around.bounds, Around::of(&bins, c, &mut cursors).bounds);
             for &i in bins.particles_of(k) {
                 let x = positions[i as usize];
                 cube.clear();
                 ball.clear();
                 around.cube_runs(&mut cube);
-                around.ball_runs(x, c, r, inv_cell, &mut ball);
+                around.ball_runs(&Gaps::of(x, c, inv_cell), r, &mut ball);
                 seen_cube += cube.iter().map(|run| run.len()).sum::<usize>();
                 seen_ball += ball.iter().map(|run| run.len()).sum::<usize>();
                 let (a, b) = (

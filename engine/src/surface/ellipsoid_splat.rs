@@ -14,8 +14,6 @@ use crate::sim::kernels::poly6_cube;
 /// Points added per chunk of a row: one AVX2 vector, or two SSE ones (each point's term is
 /// computed alone, so the width changes no bit).
 const LANES: usize = 8;
-/// Rows whose span is set up together.
-const ROW_GROUP: usize = 4;
 
 /// Grid points (inclusive, global indices) an ellipsoid may reach: its support's bounding box
 /// widened to whole points, plus one, so rounding never drops a point with a non-zero term.
@@ -50,69 +48,59 @@ pub(crate) fn splat_ellipsoid(
     // |G d|² = dᵀ A d with A = G² (G is symmetric). Along a row, d = d0 + k·cell·x̂, so
     // |G d|² − 1 = a k² + 2 b k + c with a = cell² A_xx, b = cell (A d0)_x and
     // c = d0ᵀ A d0 − 1; b and c are polynomials in the row's offsets dy, dz, evaluated
-    // with a few multiply-adds a row (the per-row set-up is most of a small kernel's cost).
+    // with a few multiply-adds a row.
     let m = e.g * e.g;
     let (axx, axy, axz) = (m.x_axis.x, m.x_axis.y, m.x_axis.z);
     let (ayy, ayz, azz) = (m.y_axis.y, m.y_axis.z, m.z_axis.z);
     let cell = lattice.cell;
     let a = cell * cell * axx;
-    let inv_a = 1.0 / a;
     let w = weight * e.scale;
-    let yz = YzShadow::of(e);
+    let yz = Shadow::of(e, Axis::X);
+    let xz = Shadow::of(e, Axis::Y);
     // Offsets from the centre of the particle's own box's first x point (not the block's),
     // so every term depends on the particle and the point's global index alone.
     let dx0 = lattice.coord(lo.x) - e.centre.x;
     for z in clo.z..=chi.z {
         let dz = lattice.coord(z) - e.centre.z;
-        let Some((y0, y1)) = yz.rows(dz, e.centre.y, lattice) else {
+        // The plane's rows, and one span of points for all of them: the x extent of the
+        // support's cross-section. Every row takes the whole span, so a row costs two
+        // multiply-adds of set-up and no square root or rounding (which, row by row, were
+        // most of a kernel's cost); the points of the span outside the row's own chord
+        // have q ≥ 0 and add exactly +0.0, so the sums are those of the chords alone.
+        let (Some((y0, y1)), Some((x0, x1))) = (
+            yz.span(dz, e.centre.y, lattice),
+            xz.span(dz, e.centre.x, lattice),
+        ) else {
             continue;
         };
+        let (ya, yb) = (y0.max(clo.y), y1.min(chi.y));
+        let (first, last) = ((x0 - 1).max(clo.x) - lo.x, (x1 + 1).min(chi.x) - lo.x);
+        if last < first {
+            continue;
+        }
         // The parts of b and c that do not depend on dy.
         let cz = dx0 * (axx * dx0 + 2.0 * axz * dz) + azz * dz * dz - 1.0;
         let cy = 2.0 * (axy * dx0 + ayz * dz);
         let bz = cell * (axx * dx0 + axz * dz);
         let by = cell * axy;
-        let (ya, yb) = (y0.max(clo.y), y1.min(chi.y));
-        // Rows in groups of ROW_GROUP: the set-up (a square root and two roundings a row) runs
-        // on all of a group's rows at once, where one row at a time it was most of a
-        // kernel's cost; every value is the one the row alone would get.
-        let mut y = ya;
-        while y <= yb {
-            let mut span = [(0i32, -1i32); ROW_GROUP];
-            let (mut bs, mut cs) = ([0.0f32; ROW_GROUP], [0.0f32; ROW_GROUP]);
-            for i in 0..ROW_GROUP {
-                let dy = lattice.coord(y + i as i32) - e.centre.y;
-                // |G d|² < 1 for k between the roots of a k² + 2 b k + c = 0.
-                let b = bz + by * dy;
-                let c = cz + dy * (cy + ayy * dy);
-                let disc = b * b - a * c;
-                let root = disc.max(0.0).sqrt();
-                let first = floor((-b - root) * inv_a).max(clo.x - lo.x);
-                let last = ceil((-b + root) * inv_a).min(chi.x - lo.x);
-                let hit = disc > 0.0 && y + (i as i32) <= yb;
-                span[i] = if hit { (first, last) } else { (0, -1) };
-                (bs[i], cs[i]) = (b, c);
+        for y in ya..=yb {
+            let r = ((z - base.z) as usize) * SIDE + (y - base.y) as usize;
+            if rows.is_some_and(|rows| rows[r] == 0) {
+                continue;
             }
-            for (i, &(first, last)) in span.iter().enumerate() {
-                if last < first {
-                    continue;
-                }
-                let r = ((z - base.z) as usize) * SIDE + (y + i as i32 - base.y) as usize;
-                if rows.is_some_and(|rows| rows[r] == 0) {
-                    continue;
-                }
-                add_row(
-                    out,
-                    (r * SIDE) as i32 + lo.x - base.x,
-                    first,
-                    last,
-                    a,
-                    bs[i],
-                    cs[i],
-                    w,
-                );
-            }
-            y += ROW_GROUP as i32;
+            let dy = lattice.coord(y) - e.centre.y;
+            let b = bz + by * dy;
+            let c = cz + dy * (cy + ayy * dy);
+            add_row(
+                out,
+                (r * SIDE) as i32 + lo.x - base.x,
+                first,
+                last,
+                a,
+                b,
+                c,
+                w,
+            );
         }
     }
 }
@@ -146,37 +134,51 @@ fn add_row(out: &mut [f32], row: i32, first: i32, last: i32, a: f32, b: f32, c: 
     }
 }
 
-/// The support's shadow on the y–z plane, `B_yy y² + 2 B_yz y z + B_zz z² < 1` (offsets
-/// from the centre, m), from `A = G²` with x eliminated (a Schur complement): which rows of
-/// a z-plane the ellipsoid crosses, so the rows of its bounding box it misses cost nothing.
-struct YzShadow {
-    yy: f32,
-    yz: f32,
+/// The axis a [`Shadow`] eliminates.
+#[derive(Clone, Copy)]
+enum Axis {
+    X,
+    Y,
+}
+
+/// The support's shadow on the plane of z and one other axis u (y when x is eliminated, x
+/// when y is), `B_uu u² + 2 B_uz u z + B_zz z² < 1` (offsets from the centre, m), from
+/// `A = G²` with the eliminated axis' row and column folded in (a Schur complement): which
+/// rows (or columns) of a z-plane the ellipsoid crosses, so the points of its bounding box
+/// it misses cost nothing.
+struct Shadow {
+    uu: f32,
+    uz: f32,
     zz: f32,
 }
 
-impl YzShadow {
-    fn of(e: &Ellipsoid) -> Self {
+impl Shadow {
+    fn of(e: &Ellipsoid, eliminated: Axis) -> Self {
         let a = e.g * e.g;
-        let (xx, xy, xz) = (a.x_axis.x, a.x_axis.y, a.x_axis.z);
+        // (A_vv, A_vu, A_vz) for the eliminated axis v, and (A_uu, A_uz) for the kept one.
+        let (vv, vu, vz, uu, uz) = match eliminated {
+            Axis::X => (a.x_axis.x, a.x_axis.y, a.x_axis.z, a.y_axis.y, a.y_axis.z),
+            Axis::Y => (a.y_axis.y, a.y_axis.x, a.y_axis.z, a.x_axis.x, a.x_axis.z),
+        };
         Self {
-            yy: a.y_axis.y - xy * xy / xx,
-            yz: a.y_axis.z - xy * xz / xx,
-            zz: a.z_axis.z - xz * xz / xx,
+            uu: uu - vu * vu / vv,
+            uz: uz - vu * vz / vv,
+            zz: a.z_axis.z - vz * vz / vv,
         }
     }
 
-    /// Grid rows (inclusive y indices) the support crosses in the plane `dz` metres from the
-    /// centre; `None` when it misses the plane. (A row it only grazes has terms of ≈ 0.)
-    fn rows(&self, dz: f32, cy: f32, lattice: &Lattice) -> Option<(i32, i32)> {
-        let b = self.yz * dz;
-        let disc = b * b - self.yy * (self.zz * dz * dz - 1.0);
+    /// Grid indices (inclusive, along the kept axis u, whose centre coordinate is `cu`, m)
+    /// the support crosses in the plane `dz` metres from the centre; `None` when it misses
+    /// the plane. (A point it only grazes has a term of ≈ 0.)
+    fn span(&self, dz: f32, cu: f32, lattice: &Lattice) -> Option<(i32, i32)> {
+        let b = self.uz * dz;
+        let disc = b * b - self.uu * (self.zz * dz * dz - 1.0);
         if disc <= 0.0 {
             return None;
         }
         let root = disc.sqrt();
-        let lo = cy + (-b - root) / self.yy;
-        let hi = cy + (-b + root) / self.yy;
+        let lo = cu + (-b - root) / self.uu;
+        let hi = cu + (-b + root) / self.uu;
         Some((floor(lo * lattice.inv_cell), ceil(hi * lattice.inv_cell)))
     }
 }
