@@ -24,6 +24,9 @@ use rayon::prelude::*;
 
 use std::ops::Range;
 
+use super::eigen;
+/// The eigen-solver the kernels were first built on, kept where callers found it.
+pub use super::eigen::jacobi as jacobi_eigen;
 use super::field::floor;
 use crate::neighbourhood::{CellBins, cell_key, key_cell};
 
@@ -537,7 +540,7 @@ impl Neighbourhood {
     /// The kernel of the particle at `x` (radius `h`, m) from these moments.
     fn kernel(&self, x: Vec3, h: f32, p: &AnisotropyParams) -> Ellipsoid {
         let centre = x + p.centre_smoothing * self.mean;
-        let (values, vectors) = jacobi_eigen(self.cov);
+        let (values, vectors) = eigen::symmetric(self.cov);
         let s1 = values[0];
         let axes = if self.count > p.min_neighbours && s1 > 0.0 {
             let floor = s1 / f64::from(p.max_stretch);
@@ -581,64 +584,9 @@ fn add_lanes(acc: &mut [[f32; LANES]; 11], x: Vec3, q: [[f32; LANES]; 3], r2: f3
     }
 }
 
-/// Eigenvalues (descending) and unit eigenvectors of the symmetric 3×3 matrix given as xx,
-/// yy, zz, xy, xz, yz, by cyclic Jacobi rotations in f64: robust for repeated and zero
-/// eigenvalues, and a fixed sequence of operations, so deterministic.
-pub fn jacobi_eigen(c: [f64; 6]) -> ([f64; 3], [Vec3; 3]) {
-    let mut a = [[c[0], c[3], c[4]], [c[3], c[1], c[5]], [c[4], c[5], c[2]]];
-    let mut v = [[1.0f64, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    let scale = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-    for _sweep in 0..16 {
-        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
-        if off <= 1e-15 * scale || off == 0.0 {
-            break;
-        }
-        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
-            if a[p][q] == 0.0 {
-                continue;
-            }
-            // The rotation that zeroes a[p][q] (Golub & Van Loan's symmetric Schur step).
-            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-            let cs = 1.0 / (t * t + 1.0).sqrt();
-            let sn = t * cs;
-            // A ← Jᵀ A J: columns p and q, then rows p and q.
-            for row in &mut a {
-                let (akp, akq) = (row[p], row[q]);
-                row[p] = cs * akp - sn * akq;
-                row[q] = sn * akp + cs * akq;
-            }
-            let (rp, rq) = (a[p], a[q]);
-            for k in 0..3 {
-                a[p][k] = cs * rp[k] - sn * rq[k];
-                a[q][k] = sn * rp[k] + cs * rq[k];
-            }
-            for row in &mut v {
-                let (vp, vq) = (row[p], row[q]);
-                row[p] = cs * vp - sn * vq;
-                row[q] = sn * vp + cs * vq;
-            }
-        }
-    }
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
-    let values = order.map(|i| a[i][i]);
-    let vectors = order.map(|i| Vec3::new(v[0][i] as f32, v[1][i] as f32, v[2][i] as f32));
-    (values, vectors)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn mul(c: [f64; 6], x: Vec3) -> [f64; 3] {
-        let x = x.as_dvec3();
-        [
-            c[0] * x.x + c[3] * x.y + c[4] * x.z,
-            c[3] * x.x + c[1] * x.y + c[5] * x.z,
-            c[4] * x.x + c[5] * x.y + c[2] * x.z,
-        ]
-    }
 
     /// The galloping search finds what a binary search over all keys does, from any start
     /// that no key at or above the target precedes.
@@ -652,41 +600,6 @@ mod tests {
             }
         }
         assert_eq!(search_from(&[], 0, 5), 0);
-    }
-
-    /// A v = λ v for each pair, on matrices with distinct, repeated and zero eigenvalues.
-    #[test]
-    fn jacobi_finds_eigenpairs() {
-        let cases = [
-            [4.0, 3.0, 2.0, 0.5, -0.25, 0.125],
-            [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
-            [2.0, 2.0, 0.0, 0.0, 0.0, 0.0],
-            [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
-            [1e-6, 3e-6, 2e-6, 1e-6, 0.0, -5e-7],
-        ];
-        for c in cases {
-            let (values, vectors) = jacobi_eigen(c);
-            assert!(
-                values[0] >= values[1] && values[1] >= values[2],
-                "{values:?}"
-            );
-            let size = values[0].abs().max(1e-30);
-            for (l, v) in values.iter().zip(vectors) {
-                assert!(
-                    (v.length() - 1.0).abs() < 1e-5,
-                    "{c:?}: |v| = {}",
-                    v.length()
-                );
-                let av = mul(c, v);
-                let lv = v.as_dvec3() * *l;
-                for k in 0..3 {
-                    assert!(
-                        (av[k] - lv[k]).abs() < 1e-5 * size,
-                        "{c:?}: {av:?} vs {lv:?}"
-                    );
-                }
-            }
-        }
     }
 
     /// The ball's runs hold every neighbour within r that the whole 5 × 5 × 5 cube holds
