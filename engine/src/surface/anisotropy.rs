@@ -221,52 +221,25 @@ fn kernels(
         .collect();
     let bins = CellBins::new(&cells);
     let near = Binned::of(&bins, positions);
+    let pass = Pass {
+        positions,
+        bins: &bins,
+        near: &near,
+        h,
+        r,
+        inv_cell,
+        half_full,
+        deep_radius,
+        p,
+        candidates,
+    };
     // Cells in chunks, each chunk's in key order: the rows around one cell start at or after
     // those around the cell before, so each row's search resumes where it stopped.
     let chunks = bins.keys.len().div_ceil(CELL_CHUNK);
     let per_chunk: Vec<Vec<(u32, Ellipsoid)>> = (0..chunks)
         .into_par_iter()
         .map(|chunk| {
-            let keys = chunk * CELL_CHUNK..((chunk + 1) * CELL_CHUNK).min(bins.keys.len());
-            let mut cursors = [0usize; ROWS];
-            let mut out = Vec::new();
-            let mut runs = Vec::with_capacity(ROWS);
-            for k in keys {
-                let c = key_cell(bins.keys[k]);
-                let around = Around::of(&bins, c, &mut cursors);
-                let cube_full = around.cube_full(half_full);
-                out.extend(bins.particles_of(k).iter().map(|&i| {
-                    let x = positions[i as usize];
-                    runs.clear();
-                    let deep = match candidates {
-                        Candidates::Cube => {
-                            around.cube_runs(&mut runs);
-                            false
-                        }
-                        Candidates::Ball { skip_deep } => {
-                            // A cell whose whole cube is half full holds only deep particles;
-                            // otherwise each particle's ball is asked.
-                            if skip_deep && cube_full {
-                                true
-                            } else {
-                                let gaps = Gaps::of(x, c, inv_cell);
-                                let deep =
-                                    skip_deep && around.all_full(&gaps, deep_radius, half_full);
-                                if !deep {
-                                    around.ball_runs(&gaps, r, &mut runs);
-                                }
-                                deep
-                            }
-                        }
-                    };
-                    if deep {
-                        return (i, Ellipsoid::round(x, h));
-                    }
-                    let hood = Neighbourhood::of(x, &near, &runs, r);
-                    (i, hood.kernel(x, h, p))
-                }));
-            }
-            out
+            pass.chunk(chunk * CELL_CHUNK..((chunk + 1) * CELL_CHUNK).min(bins.keys.len()))
         })
         .collect();
     let mut out = vec![Ellipsoid::round(Vec3::ZERO, h); positions.len()];
@@ -274,6 +247,88 @@ fn kernels(
         out[i as usize] = e;
     }
     out
+}
+
+/// The inputs of one kernel pass, shared by its tasks.
+struct Pass<'a> {
+    positions: &'a [Vec3],
+    bins: &'a CellBins,
+    near: &'a Binned,
+    /// Kernel radius, neighbourhood radius and deep-water radius, m; 1 / cell size, 1/m.
+    h: f32,
+    r: f32,
+    deep_radius: f32,
+    inv_cell: f32,
+    /// Particles a cell holds when at least half as full as resting water.
+    half_full: usize,
+    p: &'a AnisotropyParams,
+    candidates: Candidates,
+}
+
+impl Pass<'_> {
+    /// The kernels of the particles of cells `keys` (indices into the bins' keys,
+    /// ascending), compiled for AVX2 where the CPU has it (the same bits on every path:
+    /// the code has no vector sums of its own, only the compiler's choice of instructions).
+    fn chunk(&self, keys: Range<usize>) -> Vec<(u32, Ellipsoid)> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::sim::simd::Simd::detect() >= crate::sim::simd::Simd::Avx2 {
+            // SAFETY: the CPU runs AVX2 (the detected level), checked just above; the
+            // level honours `TOONWATER_SIMD` as the SPH passes do.
+            return unsafe { self.chunk_avx2(keys) };
+        }
+        self.chunk_plain(keys)
+    }
+
+    /// [`Pass::chunk_plain`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn chunk_avx2(&self, keys: Range<usize>) -> Vec<(u32, Ellipsoid)> {
+        self.chunk_plain(keys)
+    }
+
+    /// [`Pass::chunk`] in the instructions of its caller (inlined).
+    #[inline(always)]
+    fn chunk_plain(&self, keys: Range<usize>) -> Vec<(u32, Ellipsoid)> {
+        let mut cursors = [0usize; ROWS];
+        let mut out = Vec::new();
+        let mut runs = Vec::with_capacity(ROWS);
+        for k in keys {
+            let c = key_cell(self.bins.keys[k]);
+            let around = Around::of(self.bins, c, &mut cursors);
+            let cube_full = around.cube_full(self.half_full);
+            out.extend(self.bins.particles_of(k).iter().map(|&i| {
+                let x = self.positions[i as usize];
+                runs.clear();
+                let deep = match self.candidates {
+                    Candidates::Cube => {
+                        around.cube_runs(&mut runs);
+                        false
+                    }
+                    Candidates::Ball { skip_deep } => {
+                        // A cell whose whole cube is half full holds only deep particles;
+                        // otherwise each particle's ball is asked.
+                        if skip_deep && cube_full {
+                            true
+                        } else {
+                            let gaps = Gaps::of(x, c, self.inv_cell);
+                            let deep = skip_deep
+                                && around.all_full(&gaps, self.deep_radius, self.half_full);
+                            if !deep {
+                                around.ball_runs(&gaps, self.r, &mut runs);
+                            }
+                            deep
+                        }
+                    }
+                };
+                if deep {
+                    return (i, Ellipsoid::round(x, self.h));
+                }
+                let hood = Neighbourhood::of(x, self.near, &runs, self.r);
+                (i, hood.kernel(x, self.h, self.p))
+            }));
+        }
+        out
+    }
 }
 
 /// Lanes of one step of the neighbour sums: one AVX2 vector, or two SSE ones. The lane
