@@ -5,7 +5,7 @@
 //! grid index alone (never from the block the point is stored in), so a point shared by two
 //! blocks gets bit-identical sums in both and the stitched mesh stays closed.
 
-use glam::IVec3;
+use glam::{IVec3, Mat3};
 
 use super::anisotropy::Ellipsoid;
 use super::field::{Lattice, SIDE, ceil, floor};
@@ -55,8 +55,8 @@ pub(crate) fn splat_ellipsoid(
     let cell = lattice.cell;
     let a = cell * cell * axx;
     let w = weight * e.scale;
-    let yz = Shadow::of(e, Axis::X);
-    let xz = Shadow::of(e, Axis::Y);
+    let yz = Shadow::of(&m, Axis::X);
+    let xz = Shadow::of(&m, Axis::Y);
     // Offsets from the centre of the particle's own box's first x point (not the block's),
     // so every term depends on the particle and the point's global index alone.
     let dx0 = lattice.coord(lo.x) - e.centre.x;
@@ -153,8 +153,8 @@ struct Shadow {
 }
 
 impl Shadow {
-    fn of(e: &Ellipsoid, eliminated: Axis) -> Self {
-        let a = e.g * e.g;
+    /// The shadow of the support `dᵀ a d < 1` (`a` = G², 1/m²).
+    fn of(a: &Mat3, eliminated: Axis) -> Self {
         // (A_vv, A_vu, A_vz) for the eliminated axis v, and (A_uu, A_uz) for the kept one.
         let (vv, vu, vz, uu, uz) = match eliminated {
             Axis::X => (a.x_axis.x, a.x_axis.y, a.x_axis.z, a.y_axis.y, a.y_axis.z),
