@@ -78,6 +78,7 @@ pub(crate) fn splat_ellipsoid(
         if last < first {
             continue;
         }
+        let span = Span::new(first, last, a);
         // The parts of b and c that do not depend on dy.
         let cz = dx0 * (axx * dx0 + 2.0 * axz * dz) + azz * dz * dz - 1.0;
         let cy = 2.0 * (axy * dx0 + ayz * dz);
@@ -91,46 +92,69 @@ pub(crate) fn splat_ellipsoid(
             let dy = lattice.coord(y) - e.centre.y;
             let b = bz + by * dy;
             let c = cz + dy * (cy + ayy * dy);
-            add_row(
-                out,
-                (r * SIDE) as i32 + lo.x - base.x,
-                first,
-                last,
-                a,
-                b,
-                c,
-                w,
-            );
+            span.add_row(out, (r * SIDE) as i32 + lo.x - base.x, b, c, w);
         }
     }
 }
 
-/// Adds `w · P` along one row, where `|G d|² − 1 = a k² + 2 b k + c` at the row's point
-/// `k` (counted from `row`, an index into `out`), for k in `first..=last`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn add_row(out: &mut [f32], row: i32, first: i32, last: i32, a: f32, b: f32, c: f32, w: f32) {
-    // Whole chunks of LANES points; lanes past `last` add exactly +0.0, which changes no
-    // bit of a non-negative sum (the stored rows have LANES points of padding).
-    let lastf = last as f32;
-    let b2 = 2.0 * b;
-    let mut k = first;
-    while k <= last {
-        let at = (row + k) as usize;
-        // |u0 + k·step|² − 1 = c + k (2b + a k): two multiply-adds a point, where the
-        // vector form costs six multiplies (the splat's inner loop). Points past the
-        // support get q ≥ 0, a term of exactly 0.
-        let kf: [f32; LANES] = std::array::from_fn(|i| (k + i as i32) as f32);
-        let mut t = [0.0f32; LANES];
-        for i in 0..LANES {
-            let q = c + kf[i] * (b2 + a * kf[i]);
-            let term = poly6_cube(-q) * w;
-            t[i] = if kf[i] <= lastf { term } else { 0.0 };
+/// Most chunks of [`LANES`] points a span of one block's row holds.
+const MAX_CHUNKS: usize = SIDE.div_ceil(LANES);
+
+/// One z-plane's span of points `first..=last` (counted from a row's start), in chunks of
+/// [`LANES`], with what every row of the plane shares: each point's index `k` as f32 and
+/// `a·k`. Lanes past `last` hold +∞ in both, which makes their term exactly 0 (see
+/// [`Span::add_row`]), so no lane needs a mask.
+struct Span {
+    first: i32,
+    chunks: usize,
+    k: [[f32; LANES]; MAX_CHUNKS],
+    ak: [[f32; LANES]; MAX_CHUNKS],
+}
+
+impl Span {
+    #[inline(always)]
+    fn new(first: i32, last: i32, a: f32) -> Self {
+        let chunks = ((last - first) as usize / LANES + 1).min(MAX_CHUNKS);
+        let mut span = Self {
+            first,
+            chunks,
+            k: [[f32::INFINITY; LANES]; MAX_CHUNKS],
+            ak: [[f32::INFINITY; LANES]; MAX_CHUNKS],
+        };
+        for j in 0..chunks {
+            for i in 0..LANES {
+                let k = first + (j * LANES + i) as i32;
+                if k <= last {
+                    span.k[j][i] = k as f32;
+                    span.ak[j][i] = a * k as f32;
+                }
+            }
         }
-        for (v, t) in out[at..at + LANES].iter_mut().zip(t) {
-            *v += t;
+        span
+    }
+
+    /// Adds `w · P` along one row, where `|G d|² − 1 = a k² + 2 b k + c` at the row's point
+    /// `k` (counted from `row`, an index into `out`), over the span. Lanes past its end add
+    /// exactly +0.0 (q = +∞), which changes no bit of a non-negative sum (the stored rows
+    /// have LANES points of padding).
+    #[inline(always)]
+    fn add_row(&self, out: &mut [f32], row: i32, b: f32, c: f32, w: f32) {
+        let b2 = 2.0 * b;
+        let at = (row + self.first) as usize;
+        for (j, (k, ak)) in self.k[..self.chunks].iter().zip(&self.ak).enumerate() {
+            // |u0 + k·step|² − 1 = c + k (2b + a k): two multiply-adds a point, where the
+            // vector form costs six multiplies (the splat's inner loop). Points past the
+            // support get q ≥ 0, a term of exactly 0.
+            let mut t = [0.0f32; LANES];
+            for i in 0..LANES {
+                let q = c + k[i] * (b2 + ak[i]);
+                t[i] = poly6_cube(-q) * w;
+            }
+            let at = at + j * LANES;
+            for (v, t) in out[at..at + LANES].iter_mut().zip(t) {
+                *v += t;
+            }
         }
-        k += LANES as i32;
     }
 }
 
