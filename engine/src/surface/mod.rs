@@ -27,7 +27,7 @@ pub mod anisotropy;
 pub mod checks;
 #[cfg(test)]
 mod dense_reference;
-mod eigen;
+pub mod eigen;
 mod ellipsoid_splat;
 mod error;
 pub mod field;
