@@ -97,7 +97,6 @@ pub(crate) fn crest_curls(
 ) -> Vec<Curl> {
     let (extent, spacing) = (scene.extent(), scene.particle_spacing);
     let domain = (scene.domain_min, scene.domain_max);
-    let h = view.height;
     let mut chosen: BTreeMap<[i32; 3], ((f32, u32), usize)> = BTreeMap::new();
     for (i, a) in anchors.iter().enumerate() {
         let speed = a.velocity.length();
@@ -107,12 +106,10 @@ pub(crate) fn crest_curls(
             continue;
         }
         let ahead = ahead.normalize();
-        let px_per_m = view.focal_px / a.depth;
-        let b = (style.curl_size * extent * px_per_m)
-            .clamp(SIZE_OF_HEIGHT.0 * h, SIZE_OF_HEIGHT.1 * h)
-            / px_per_m;
-        // Probes reach past the surface's roughness and the air test's tolerance.
-        let d = b.max(3.0 * spacing);
+        // Probes reach past the surface's roughness and the air test's tolerance, a curl's
+        // size in the domain (not the drawn size, which the image height bounds): what is a
+        // crest edge does not depend on how near the camera is.
+        let d = (style.curl_size * extent).max(3.0 * spacing);
         let tol = 0.5 * spacing;
         let air = |q: Vec3| is_air(g, view, q, tol);
         // Water running into the tank's end is no crest, whatever the image shows there,
@@ -294,8 +291,13 @@ mod crest_tests {
 
     /// The curls of frame `f` from the front.
     fn curls_of(f: &synthetic::SyntheticFrame) -> Vec<curls::Curl> {
-        let (cam, style) = (camera(f), Style::default());
-        let (_, g) = render_passes(&f.mesh, &f.particles, &f.scene, &cam, &style, REST_DENSITY)
+        curls_seen(f, &camera(f))
+    }
+
+    /// The curls of frame `f` seen by `cam`.
+    fn curls_seen(f: &synthetic::SyntheticFrame, cam: &Camera) -> Vec<curls::Curl> {
+        let style = Style::default();
+        let (_, g) = render_passes(&f.mesh, &f.particles, &f.scene, cam, &style, REST_DENSITY)
             .expect("renders");
         let view = cam.view();
         let s = f.scene.particle_spacing;
@@ -347,6 +349,25 @@ mod crest_tests {
             })
             .count();
         assert!(inked > 200, "{inked} pixels of curl ink");
+    }
+
+    /// A shot framing the crest closely (a scene's `camera.frame`) finds the crest edge the
+    /// whole-tank shot finds: what is a crest does not depend on how near the camera is,
+    /// only the curl's drawn size does (bounded by the image height).
+    #[test]
+    fn a_close_up_of_the_crest_still_curls() {
+        let f = bore(0.01, 2.0);
+        let wide = curls_of(&f).len();
+        let near = Camera::named(
+            NamedView::Front,
+            Vec3::new(0.3, f.scene.domain_min.y, 0.1),
+            Vec3::new(0.65, f.scene.domain_max.y, 0.35),
+            1280,
+            720,
+        );
+        let close = curls_seen(&f, &near).len();
+        assert!(wide > 0, "no curl from the whole tank");
+        assert!(close > 0, "{wide} curls from the whole tank, none close up");
     }
 
     #[test]
