@@ -779,7 +779,7 @@ components:
       name: camera
       in: query
       required: false
-      description: Named camera.
+      description: Named camera; absent, the scene's own shot (its `camera`; three_quarter where it has none).
       schema: { type: string, enum: [front, three_quarter, top] }
     Style:
       name: style
@@ -897,6 +897,20 @@ components:
           description: Probes sampled while the scene runs (`kind` `height` with `name` and `position` [x, y]; `pressure` with `name`, `position` [x, y, z] and `normal`; `front` with `name` and `direction`); see docs/scenes.md, "Probes".
           items: { type: object }
         probe_every_substeps: { type: integer, minimum: 1, description: "Sample the probes every N substeps; absent: at the start of every frame." }
+        camera:
+          type: object
+          description: The scene's own shot, which frames take unless the request names a camera; see docs/scenes.md, "Camera".
+          additionalProperties: false
+          properties:
+            view: { type: string, enum: [front, three_quarter, top], default: three_quarter, description: "The view frames take by default." }
+            frame:
+              type: object
+              description: The box, metres, every named view fits in the image instead of the whole domain; `max` above `min` on every axis.
+              required: [min, max]
+              additionalProperties: false
+              properties:
+                min: { type: array, items: { type: number }, minItems: 3, maxItems: 3 }
+                max: { type: array, items: { type: number }, minItems: 3, maxItems: 3 }
     ProbeSeries:
       type: object
       required: [probes, time, values, dropped]
@@ -1002,7 +1016,7 @@ components:
           default: [glb]
           description: What to write per output frame.
         surface: { $ref: "#/components/schemas/Surface" }
-        camera: { type: string, enum: [front, three_quarter, top] }
+        camera: { type: string, enum: [front, three_quarter, top], description: "Named camera for png outputs; absent, the scene's own shot." }
         style: { type: object, description: "Style for png outputs: the renderer's style fields; missing ones default." }
         width: { type: integer, minimum: 16, maximum: 4096, description: "Width of png outputs, pixels (default 640)." }
         height: { type: integer, minimum: 16, maximum: 4096, description: "Height of png outputs, pixels (default 360)." }

@@ -287,6 +287,61 @@ fn render_blames_the_width_flag_for_a_bad_width_issue_12() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// Without `--camera` a frame takes the scene's own shot: a scene whose `camera.view` is
+/// `top` renders as `--camera top` does, a scene with no shot as `--camera three_quarter`,
+/// and a shot's `frame` brings the camera nearer than the whole tank's view.
+#[test]
+fn render_takes_the_scene_s_shot_without_a_camera_flag() {
+    let dir = temp_dir("render-shot");
+    let mut doc: serde_json::Value = serde_json::from_slice(
+        &std::process::Command::new(env!("CARGO_BIN_EXE_toonwater"))
+            .args(["presets", "drop"])
+            .output()
+            .expect("runs")
+            .stdout,
+    )
+    .expect("preset JSON");
+    let write = |name: &str, doc: &serde_json::Value| {
+        let path = dir.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(&path, serde_json::to_vec(doc).unwrap()).unwrap();
+        path
+    };
+    let render = |scene: &std::path::Path, camera: Option<&str>, out: &str| {
+        let out = dir.join(out);
+        let (s, o) = (scene.to_str().unwrap(), out.to_str().unwrap());
+        let mut args = vec!["render", s, "--frames", "2..3", "--width", "160"];
+        args.extend(["--height", "96", "--quiet", "--out", o]);
+        if let Some(c) = camera {
+            args.extend(["--camera", c]);
+        }
+        let (ok, _, stderr) = toonwater(&args);
+        assert!(ok, "{stderr}");
+        std::fs::read(out.join("frame_00002.png")).expect("frame written")
+    };
+    doc.as_object_mut().unwrap().remove("camera");
+    let plain = write("plain.json", &doc);
+    doc["camera"] = serde_json::json!({ "view": "top" });
+    let top = write("top.json", &doc);
+    let domain = doc["domain"].clone();
+    let (lo, hi) = (&domain["min"], &domain["max"]);
+    let mid: Vec<f64> = (0..3)
+        .map(|k| 0.5 * (lo[k].as_f64().unwrap() + hi[k].as_f64().unwrap()))
+        .collect();
+    doc["camera"] = serde_json::json!({
+        "view": "top",
+        "frame": { "min": lo, "max": [mid[0], mid[1], hi[2]] }
+    });
+    let framed = write("framed.json", &doc);
+    assert_eq!(
+        render(&plain, None, "a"),
+        render(&plain, Some("three_quarter"), "b")
+    );
+    assert_eq!(render(&top, None, "c"), render(&top, Some("top"), "d"));
+    assert_ne!(render(&top, None, "e"), render(&framed, None, "f"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
 /// A scene file that cannot be read is named once, with the reason once.
 #[test]
 fn a_missing_scene_file_is_named_with_its_reason_once() {

@@ -245,6 +245,18 @@ fn invalid_scenes_are_refused_naming_the_field() {
             "emitters[0]",
         ),
         ("jitter", json!(0.7), "jitter"),
+        ("camera.view", json!("sideways"), "camera.view"),
+        (
+            "camera.frame",
+            json!({"min": [0.0, 0.0, 0.3], "max": [1.0, 0.5, 0.2]}),
+            "camera.frame.max",
+        ),
+        (
+            "camera.frame",
+            json!({"min": [0.0, big.clone(), 0.0], "max": [1.0, 0.5, 0.5]}),
+            "camera.frame.min",
+        ),
+        ("camera.lens", json!(50), "camera.lens"),
         ("unknown_top_level", json!(true), "unknown_top_level"),
     ];
     for (path, value, field) in table {

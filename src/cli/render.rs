@@ -28,9 +28,10 @@ pub struct Args {
     #[arg(long, default_value_t = DEFAULT_IMAGE_SIZE.1)]
     height: u32,
     /// `front`, `three_quarter`, `top`, or a camera JSON file
-    /// (`{"eye", "target", "up", "fov_y_deg", "width", "height"}`).
-    #[arg(long, default_value = "three_quarter")]
-    camera: String,
+    /// (`{"eye", "target", "up", "fov_y_deg", "width", "height"}`). Default: the scene's own
+    /// shot (its `camera`; three_quarter where it has none).
+    #[arg(long)]
+    camera: Option<String>,
     /// A style JSON file (palette, bands, outline width, ripple density, crest threshold,
     /// foam, seed); absent fields keep their defaults.
     #[arg(long)]
@@ -94,21 +95,23 @@ fn parse_frames(text: &str) -> Result<std::ops::Range<u64>, String> {
 /// The camera `--camera` names: a named view at `--width × --height`, or a camera JSON
 /// file (with its own size).
 fn camera(args: &Args) -> anyhow::Result<CameraSpec> {
-    if let Some(view) = NamedView::parse(&args.camera) {
+    let Some(name) = &args.camera else {
+        return Ok(CameraSpec::Scene {
+            width: args.width,
+            height: args.height,
+        });
+    };
+    if let Some(view) = NamedView::parse(name) {
         return Ok(CameraSpec::Named {
             view,
             width: args.width,
             height: args.height,
         });
     }
-    let text = std::fs::read_to_string(&args.camera).with_context(|| {
-        format!(
-            "--camera: `{}` is not front, three_quarter, top or a readable file",
-            args.camera
-        )
+    let text = std::fs::read_to_string(name).with_context(|| {
+        format!("--camera: `{name}` is not front, three_quarter, top or a readable file")
     })?;
-    let camera: Camera =
-        serde_json::from_str(&text).with_context(|| format!("--camera {}", args.camera))?;
+    let camera: Camera = serde_json::from_str(&text).with_context(|| format!("--camera {name}"))?;
     Ok(CameraSpec::Fixed(camera))
 }
 
@@ -117,10 +120,14 @@ fn camera(args: &Args) -> anyhow::Result<CameraSpec> {
 fn check_camera(args: &Args, spec: &CameraSpec, camera: &Camera) -> anyhow::Result<()> {
     camera.validate().map_err(|e| {
         let context = match (&e, spec) {
-            (RenderError::ImageSize { field, value, .. }, CameraSpec::Named { .. }) => {
-                format!("--{field} {value}")
-            }
-            _ => format!("--camera {}", args.camera),
+            (
+                RenderError::ImageSize { field, value, .. },
+                CameraSpec::Named { .. } | CameraSpec::Scene { .. },
+            ) => format!("--{field} {value}"),
+            _ => format!(
+                "--camera {}",
+                args.camera.as_deref().unwrap_or("(the scene's)")
+            ),
         };
         anyhow::Error::new(e).context(context)
     })

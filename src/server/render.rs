@@ -32,7 +32,8 @@ pub struct FrameQuery {
     pub width: Option<u32>,
     /// Image height, pixels (default 360).
     pub height: Option<u32>,
-    /// Named camera: `front`, `three_quarter` (default) or `top`.
+    /// Named camera: `front`, `three_quarter` or `top`; absent: the scene's own shot (its
+    /// `camera`, three_quarter where it has none).
     pub camera: Option<String>,
     /// Style as JSON text (fields as in the renderer's `Style`; missing ones default).
     pub style: Option<String>,
@@ -47,8 +48,8 @@ pub struct FrameParams {
     pub width: u32,
     /// Height, pixels.
     pub height: u32,
-    /// The camera's view.
-    pub view: NamedView,
+    /// The camera's view; `None`: the scene's own.
+    pub view: Option<NamedView>,
     /// The style.
     pub style: Style,
     /// The surface's kernel.
@@ -57,12 +58,16 @@ pub struct FrameParams {
 }
 
 impl FrameParams {
-    /// The camera: the named view at the checked size.
+    /// The camera: the named view (or the scene's) at the checked size.
     pub fn camera(&self) -> CameraSpec {
-        CameraSpec::Named {
-            view: self.view,
-            width: self.width,
-            height: self.height,
+        let (width, height) = (self.width, self.height);
+        match self.view {
+            Some(view) => CameraSpec::Named {
+                view,
+                width,
+                height,
+            },
+            None => CameraSpec::Scene { width, height },
         }
     }
 }
@@ -89,13 +94,17 @@ impl FrameQuery {
                 format!("{w}×{h} = {pixels} pixels is more than the limit of {max_pixels}"),
             ));
         }
-        let camera = self.camera.as_deref().unwrap_or("three_quarter");
-        let view = NamedView::parse(camera).ok_or_else(|| {
-            ApiError::field(
-                "camera",
-                format!("unknown camera `{camera}`; known: {}", CAMERAS.join(", ")),
-            )
-        })?;
+        let view = match self.camera.as_deref() {
+            None => None,
+            Some(camera) => Some(NamedView::parse(camera).ok_or_else(|| {
+                ApiError::field(
+                    "camera",
+                    format!("unknown camera `{camera}`; known: {}", CAMERAS.join(", ")),
+                )
+            })?),
+        };
+        // The scene's own shot is fixed for a session, so "scene" keys it.
+        let camera = self.camera.as_deref().unwrap_or("scene");
         let style = match &self.style {
             Some(text) => Style::from_json(text).map_err(from_render)?,
             None => Style::default(),

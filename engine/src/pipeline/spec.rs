@@ -34,10 +34,19 @@ impl FrameSpec {
     }
 }
 
-/// A camera: a named view fitted to the scene's tank, or a fixed one.
+/// A camera: the scene's own shot, a named view fitted to the scene's frame box (its
+/// shot's `frame`, or the tank), or a fixed one.
 #[derive(Clone, Debug, PartialEq)]
 pub enum CameraSpec {
-    /// A named view framing the domain box, at `width × height` pixels.
+    /// The scene's own view (its `camera.view`, default three-quarter), fitted to its frame
+    /// box, at `width × height` pixels: what a caller that names no camera gets.
+    Scene {
+        /// Image width, pixels.
+        width: u32,
+        /// Image height, pixels.
+        height: u32,
+    },
+    /// A named view fitted to the scene's frame box, at `width × height` pixels.
     Named {
         /// Which view.
         view: NamedView,
@@ -51,10 +60,9 @@ pub enum CameraSpec {
 }
 
 impl Default for CameraSpec {
-    /// The three-quarter view at [`DEFAULT_IMAGE_SIZE`].
+    /// The scene's own view at [`DEFAULT_IMAGE_SIZE`].
     fn default() -> CameraSpec {
-        CameraSpec::Named {
-            view: NamedView::ThreeQuarter,
+        CameraSpec::Scene {
             width: DEFAULT_IMAGE_SIZE.0,
             height: DEFAULT_IMAGE_SIZE.1,
         }
@@ -62,15 +70,19 @@ impl Default for CameraSpec {
 }
 
 impl CameraSpec {
-    /// The camera for a frame of `scene` (a named view is fitted to its domain box). Not
+    /// The camera for a frame of `scene` (a named view is fitted to its frame box). Not
     /// validated here: rendering checks it, and [`Camera::validate`] names a bad field.
     pub fn resolve(&self, scene: &RenderScene) -> Camera {
+        let (lo, hi) = scene.framed();
         match self {
+            CameraSpec::Scene { width, height } => {
+                Camera::named(scene.view, lo, hi, *width, *height)
+            }
             CameraSpec::Named {
                 view,
                 width,
                 height,
-            } => Camera::named(*view, scene.domain_min, scene.domain_max, *width, *height),
+            } => Camera::named(*view, lo, hi, *width, *height),
             CameraSpec::Fixed(camera) => camera.clone(),
         }
     }

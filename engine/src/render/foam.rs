@@ -323,6 +323,8 @@ mod tests {
                 radius: 0.1,
             }],
             particle_spacing: 0.01,
+            view: crate::render::NamedView::ThreeQuarter,
+            frame: None,
         };
         let eye = Vec3::new(0.5, -2.0, 1.0);
         let near_floor = solid_distance(&scene, eye, Vec3::new(0.2, 0.3, 0.001));

@@ -103,9 +103,19 @@ pub struct RenderScene {
     /// Particle spacing, metres: sets how far under the surface anchors may lie and foam
     /// blob sizes.
     pub particle_spacing: f32,
+    /// The view a [`CameraSpec::Scene`] takes: the scene's own (its `camera.view`).
+    pub view: NamedView,
+    /// The box, metres (lowest and highest corner), named views fit in the image; `None`:
+    /// the tank.
+    pub frame: Option<(Vec3, Vec3)>,
 }
 
 impl RenderScene {
+    /// The box named views fit in the image, metres: the scene's shot frame, or the tank.
+    pub fn framed(&self) -> (Vec3, Vec3) {
+        self.frame.unwrap_or((self.domain_min, self.domain_max))
+    }
+
     /// The domain's largest side, metres: the unit of style lengths in domain units.
     pub fn extent(&self) -> f32 {
         (self.domain_max - self.domain_min).max_element()

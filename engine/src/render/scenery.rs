@@ -220,6 +220,8 @@ mod tests {
                 },
             ],
             particle_spacing: 0.02,
+            view: crate::render::NamedView::ThreeQuarter,
+            frame: None,
         };
         let m = build(&scene);
         assert_eq!(m.objects.len(), m.indices.len());

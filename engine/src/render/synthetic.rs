@@ -3,7 +3,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::{ObstacleShape, RenderScene};
+use super::{NamedView, ObstacleShape, RenderScene};
 use crate::mesh::Mesh;
 use crate::sim::Particles;
 
@@ -206,6 +206,8 @@ fn tank(spacing: f32, obstacles: Vec<ObstacleShape>) -> RenderScene {
         open_top: true,
         obstacles,
         particle_spacing: spacing,
+        view: NamedView::ThreeQuarter,
+        frame: None,
     }
 }
 

@@ -28,8 +28,8 @@ pub use quality::{QualitySettings, apply_quality};
 pub use ramp::RampPlanes;
 pub use schema::{
     Block, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_DENSITY_DIFFUSION, Domain, Emitter, FillLattice,
-    Fluid, FluidSphere, FreeSurface, Motion, Obstacle, Probe, Quality, Scene, Solver, SolverMethod,
-    WallModel,
+    Fluid, FluidSphere, FreeSurface, Motion, Obstacle, Probe, Quality, Scene, Shot, ShotFrame,
+    Solver, SolverMethod, WallModel,
 };
 pub use valid::{FillGrid, FluidParams, Limits, ValidScene};
 pub use validate::{

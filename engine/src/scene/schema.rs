@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::render::NamedView;
+
 /// A whole scene: domain, fluid, solver and the shapes that hold fluid at the start.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -55,6 +57,38 @@ pub struct Scene {
     /// Sample the probes every this many substeps; absent: once per frame, at its start.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probe_every_substeps: Option<u32>,
+    /// The shot frames of this scene take unless their caller names a camera (see
+    /// [`Shot`]); absent: the three-quarter view of the whole domain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<Shot>,
+}
+
+/// A scene's own shot (docs/scenes.md, "Camera"): which named view a frame takes when its
+/// caller names none, and the box every named view fits in the image.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shot {
+    /// The view frames take by default. Default `three_quarter`.
+    #[serde(default = "default_view")]
+    pub view: NamedView,
+    /// The box, metres, the named views fit in the image instead of the whole domain: where
+    /// the action is. Absent: the domain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<ShotFrame>,
+}
+
+/// The box a [`Shot`] frames, metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShotFrame {
+    /// Lowest corner, metres.
+    pub min: [f32; 3],
+    /// Highest corner, metres; above `min` on every axis.
+    pub max: [f32; 3],
+}
+
+fn default_view() -> NamedView {
+    NamedView::ThreeQuarter
 }
 
 /// A probe: one number read from the fluid at every sample (docs/scenes.md, "Probes").

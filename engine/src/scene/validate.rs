@@ -676,6 +676,9 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
         check_obstacle(i, o, dmin, dmax)?;
     }
     check_probes(scene, dmin, dmax)?;
+    if let Some(frame) = scene.camera.as_ref().and_then(|c| c.frame) {
+        check_box("camera.frame", frame.min, frame.max, None)?;
+    }
 
     let limit = limits.max_particles;
     let mut total: u64 = 0;
