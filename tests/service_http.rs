@@ -107,6 +107,30 @@ async fn session_flow_create_step_particles_mesh_frame_delete() {
         ))
         .await;
     assert_eq!(styled.status(), 200);
+    // No camera: the scene's own shot; this scene has none, so the three-quarter view.
+    let frame = |location: String, query: &'static str| {
+        let srv = &srv;
+        async move {
+            let url = format!("{location}/frame.png?width=64&height=48{query}");
+            srv.get(&url).await.bytes().await.unwrap()
+        }
+    };
+    assert_eq!(
+        frame(location.clone(), "").await,
+        frame(location.clone(), "&camera=three_quarter").await
+    );
+    // A scene whose shot is the top view is seen from the top unless a query says otherwise.
+    let mut shot = small_scene();
+    shot["camera"] = json!({ "view": "top" });
+    let res = srv
+        .post_json("/v1/sessions", json!({ "scene": shot }))
+        .await;
+    assert_eq!(res.status(), 201);
+    let top = res.headers()["location"].to_str().unwrap().to_string();
+    let own = frame(top.clone(), "").await;
+    assert_eq!(own, frame(top.clone(), "&camera=top").await);
+    assert_ne!(own, frame(top.clone(), "&camera=front").await);
+    assert_eq!(srv.delete(&top).await.status(), 204);
 
     let list: Value = srv.get("/v1/sessions").await.json().await.unwrap();
     assert_eq!(list["sessions"].as_array().unwrap().len(), 1);
