@@ -103,7 +103,8 @@ pub struct RenderScene {
     /// Particle spacing, metres: sets how far under the surface anchors may lie and foam
     /// blob sizes.
     pub particle_spacing: f32,
-    /// The view a [`CameraSpec::Scene`] takes: the scene's own (its `camera.view`).
+    /// The view a [`CameraSpec::Scene`](crate::pipeline::CameraSpec::Scene) takes: the
+    /// scene's own (its `camera.view`).
     pub view: NamedView,
     /// The box, metres (lowest and highest corner), named views fit in the image; `None`:
     /// the tank.
