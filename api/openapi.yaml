@@ -905,7 +905,7 @@ components:
             view: { type: string, enum: [front, three_quarter, top], default: three_quarter, description: "The view frames take by default." }
             frame:
               type: object
-              description: The box, metres, every named view fits in the image instead of the whole domain; `max` above `min` on every axis.
+              description: The box, metres, every named view fits in the image instead of the whole domain; inside the domain, `max` above `min` on every axis.
               required: [min, max]
               additionalProperties: false
               properties:

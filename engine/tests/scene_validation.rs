@@ -256,6 +256,11 @@ fn invalid_scenes_are_refused_naming_the_field() {
             json!({"min": [0.0, big.clone(), 0.0], "max": [1.0, 0.5, 0.5]}),
             "camera.frame.min",
         ),
+        (
+            "camera.frame",
+            json!({"min": [0.0, 0.0, -1e30], "max": [1.0, 0.5, 0.5]}),
+            "camera.frame",
+        ),
         ("camera.lens", json!(50), "camera.lens"),
         ("unknown_top_level", json!(true), "unknown_top_level"),
     ];

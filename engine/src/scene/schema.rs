@@ -72,7 +72,7 @@ pub struct Shot {
     #[serde(default = "default_view")]
     pub view: NamedView,
     /// The box, metres, the named views fit in the image instead of the whole domain: where
-    /// the action is. Absent: the domain.
+    /// the action is; inside the domain. Absent: the domain.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frame: Option<ShotFrame>,
 }

@@ -676,8 +676,10 @@ pub fn validate(scene: &Scene, limits: &Limits) -> Result<ValidScene, SceneError
         check_obstacle(i, o, dmin, dmax)?;
     }
     check_probes(scene, dmin, dmax)?;
+    // Inside the domain: a frame beyond it shows nothing of the scene, and a far one would
+    // place the camera arbitrarily far away.
     if let Some(frame) = scene.camera.as_ref().and_then(|c| c.frame) {
-        check_box("camera.frame", frame.min, frame.max, None)?;
+        check_box("camera.frame", frame.min, frame.max, Some((dmin, dmax)))?;
     }
 
     let limit = limits.max_particles;
