@@ -13,10 +13,9 @@
 use std::error::Error;
 use std::path::Path;
 
-use glam::Vec3;
 use toonwater_engine::pipeline::{CameraSpec, FramePipeline, Outputs};
-use toonwater_engine::render::{Camera, NamedView};
-use toonwater_engine::scene::{Limits, preset};
+use toonwater_engine::render::{NamedView, RenderScene};
+use toonwater_engine::scene::{Limits, preset, validate};
 use toonwater_engine::sim::Simulation;
 
 fn usage() -> ! {
@@ -55,38 +54,29 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
         Some("draw") if args.len() == 8 => {
             let (name, dir, out) = (&args[1], &args[2], &args[7]);
-            // VIEW `scene`: the preset's own shot as it is now (the checkpoint keeps the
-            // scene it was written with).
-            let shot = (args[3] == "scene").then(|| {
-                let scene = preset(name).unwrap_or_else(|| usage());
-                let shot = scene.camera.unwrap_or_else(|| usage());
-                let frame = shot.frame.map_or(
-                    (Vec3::from(scene.domain.min), Vec3::from(scene.domain.max)),
-                    |f| (Vec3::from(f.min), Vec3::from(f.max)),
-                );
-                (shot.view, frame)
-            });
-            let view = shot.map_or_else(
-                || NamedView::parse(&args[3]).unwrap_or_else(|| usage()),
-                |s| s.0,
-            );
             let (width, height): (u32, u32) = (args[4].parse()?, args[5].parse()?);
+            // VIEW `scene`: the preset's own shot as it is now (the checkpoint keeps the
+            // scene it was written with), resolved as a frame of the preset would be.
+            let camera = if args[3] == "scene" {
+                let scene = preset(name).unwrap_or_else(|| usage());
+                let fluid = validate(&scene, &limits)?.fluid;
+                let spec = CameraSpec::Scene { width, height };
+                CameraSpec::Fixed(spec.resolve(&RenderScene::from_scene(&scene, &fluid, 0.0)))
+            } else {
+                let view = NamedView::parse(&args[3]).unwrap_or_else(|| usage());
+                CameraSpec::Named {
+                    view,
+                    width,
+                    height,
+                }
+            };
             std::fs::create_dir_all(out)?;
             for f in args[6].split(',') {
                 let frame: u64 = f.parse()?;
                 let bytes = std::fs::read(checkpoint_path(dir, name, frame))?;
                 let sim = Simulation::from_checkpoint(&bytes, &limits)?;
                 let mut pipeline = FramePipeline::new(sim);
-                pipeline.spec_mut().camera = match shot {
-                    Some((view, (lo, hi))) => {
-                        CameraSpec::Fixed(Camera::named(view, lo, hi, width, height))
-                    }
-                    None => CameraSpec::Named {
-                        view,
-                        width,
-                        height,
-                    },
-                };
+                pipeline.spec_mut().camera = camera.clone();
                 let t = std::time::Instant::now();
                 let png = pipeline.draw(Outputs::PNG)?.png.ok_or("no png")?;
                 let file = Path::new(out).join(format!("{name}_{frame:03}_{width}.png"));

@@ -32,12 +32,13 @@ pub struct Camera {
 }
 
 /// The named views every scene offers, computed from its domain box.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NamedView {
     /// From the −y side, slightly above the water: the tank as a cutaway.
     Front,
-    /// From the −x −y corner, looking down about 30°.
+    /// From the −x −y corner, looking down about 30°: the default.
+    #[default]
     ThreeQuarter,
     /// Straight down, +y up in the image.
     Top,

@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use super::{NamedView, ObstacleShape, RenderScene};
+use super::{ObstacleShape, RenderScene};
 use crate::scene::{FluidParams, Obstacle, Scene};
 
 impl RenderScene {
@@ -28,19 +28,15 @@ impl RenderScene {
                 Obstacle::Ramp { from, to, .. } => ObstacleShape::Ramp { from, to },
             })
             .collect();
+        let shot = scene.camera.as_ref();
         RenderScene {
             domain_min: Vec3::from(scene.domain.min),
             domain_max: Vec3::from(scene.domain.max),
             open_top: scene.domain.open_top,
             obstacles,
             particle_spacing: fluid.spacing,
-            view: scene
-                .camera
-                .as_ref()
-                .map_or(NamedView::ThreeQuarter, |c| c.view),
-            frame: scene
-                .camera
-                .as_ref()
+            view: shot.map(|c| c.view).unwrap_or_default(),
+            frame: shot
                 .and_then(|c| c.frame)
                 .map(|f| (Vec3::from(f.min), Vec3::from(f.max))),
         }

@@ -69,7 +69,7 @@ pub struct Scene {
 #[serde(deny_unknown_fields)]
 pub struct Shot {
     /// The view frames take by default. Default `three_quarter`.
-    #[serde(default = "default_view")]
+    #[serde(default)]
     pub view: NamedView,
     /// The box, metres, the named views fit in the image instead of the whole domain: where
     /// the action is; inside the domain. Absent: the domain.
@@ -85,10 +85,6 @@ pub struct ShotFrame {
     pub min: [f32; 3],
     /// Highest corner, metres; above `min` on every axis.
     pub max: [f32; 3],
-}
-
-fn default_view() -> NamedView {
-    NamedView::ThreeQuarter
 }
 
 /// A probe: one number read from the fluid at every sample (docs/scenes.md, "Probes").
